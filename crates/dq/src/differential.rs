@@ -111,8 +111,7 @@ fn q4_dot_with(h: &HalfAngle, u_dot: &Vec3) -> Mat4x3 {
     }
     for i in 0..3 {
         for j in 0..3 {
-            m[(i + 1, j)] =
-                kappa_dot * u[i] * u[j] + h.kappa * (u_dot[i] * u[j] + u[i] * u_dot[j]);
+            m[(i + 1, j)] = kappa_dot * u[i] * u[j] + h.kappa * (u_dot[i] * u[j] + u[i] * u_dot[j]);
         }
         m[(i + 1, i)] += sinc_dot;
     }
@@ -222,7 +221,9 @@ fn e_rdot_with(r: &UnitQuat, h: &HalfAngle, u_dot: &Vec3) -> Mat4x3 {
 /// `W-dot = 2 Ī E(r, dr)`, the 3 x 3 block of `E-dot` (3.29).
 #[must_use]
 pub fn w_dot(r: &UnitQuat, u_dot: &Vec3) -> Mat3 {
-    (e_rdot(r, u_dot) * 2.0).fixed_view::<3, 3>(1, 0).into_owned()
+    (e_rdot(r, u_dot) * 2.0)
+        .fixed_view::<3, 3>(1, 0)
+        .into_owned()
 }
 
 fn block_diag(a: &Mat3, b: &Mat3) -> Mat6 {

@@ -37,10 +37,7 @@ impl PureDualQuat {
     #[inline]
     #[must_use]
     pub fn from_vec6(u: &Vec6) -> PureDualQuat {
-        PureDualQuat::new(
-            Vec3::new(u[0], u[1], u[2]),
-            Vec3::new(u[3], u[4], u[5]),
-        )
+        PureDualQuat::new(Vec3::new(u[0], u[1], u[2]), Vec3::new(u[3], u[4], u[5]))
     }
 
     /// The imaginary part of `h`, dropping any real part: `Im(h)` as a pure DQ.
@@ -76,7 +73,10 @@ impl PureDualQuat {
     #[inline]
     #[must_use]
     pub fn is_finite(&self) -> bool {
-        self.primary.iter().chain(self.dual.iter()).all(|v| v.is_finite())
+        self.primary
+            .iter()
+            .chain(self.dual.iter())
+            .all(|v| v.is_finite())
     }
 }
 

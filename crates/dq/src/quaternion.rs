@@ -110,11 +110,21 @@ impl Quat {
         self.vec4().norm()
     }
 
-    /// `|Im(h)|`.
+    /// `|Im(h)|`, without underflow or overflow of the squares (a rotation of 1e-300 rad has
+    /// `|Im r| = 5e-301`, whose square is zero in `f64`).
     #[inline]
     #[must_use]
     pub fn im_norm(&self) -> f64 {
-        Vec3::new(self.x, self.y, self.z).norm()
+        let n2 = self.x * self.x + self.y * self.y + self.z * self.z;
+        if n2 > 1e-290 && n2 < 1e290 {
+            return n2.sqrt();
+        }
+        let m = self.x.abs().max(self.y.abs()).max(self.z.abs());
+        if m == 0.0 || !m.is_finite() {
+            return m;
+        }
+        let (a, b, c) = (self.x / m, self.y / m, self.z / m);
+        m * (a * a + b * b + c * c).sqrt()
     }
 
     /// `a h` for a real `a`.

@@ -128,7 +128,10 @@ mod tests {
         for &t in &[0.01, 0.3, 0.9, 1.2, 1.7, 2.5, 3.1] {
             let h = 1e-5;
             let fd = (kappa(t + h) - kappa(t - h)) / (2.0 * h);
-            assert!((fd - t * kappa_prime_over_theta(t)).abs() < 1e-9, "theta {t}");
+            assert!(
+                (fd - t * kappa_prime_over_theta(t)).abs() < 1e-9,
+                "theta {t}"
+            );
         }
     }
 }

@@ -145,7 +145,7 @@ impl UnitQuat {
     #[must_use]
     pub fn axis(&self) -> Unit<Vec3> {
         let v = self.0.vec3();
-        let n = v.norm();
+        let n = self.0.im_norm();
         if n == 0.0 {
             Unit::new_unchecked(Vec3::z())
         } else {
@@ -161,7 +161,7 @@ impl UnitQuat {
     #[must_use]
     pub fn log(&self) -> Vec3 {
         let v = self.0.vec3();
-        let s = v.norm();
+        let s = self.0.im_norm();
         if s == 0.0 {
             if self.0.w >= 0.0 {
                 Vec3::zeros()

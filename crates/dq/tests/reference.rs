@@ -134,9 +134,14 @@ fn products_and_conjugates() {
     check_all("h b (general DQ)", |s| {
         Some(rel_err_vec(&(dq8(&s.h) * dq8(&s.b)).vec8(), &s.hb))
     });
-    check_all("x*", |s| Some(rel_err_vec(&unit(&s.x).conj().vec8(), &s.x_conj)));
+    check_all("x*", |s| {
+        Some(rel_err_vec(&unit(&s.x).conj().vec8(), &s.x_conj))
+    });
     check_all("C8", |s| {
-        Some(rel_err_vec(&(dq::matrices::c8() * dq8(&s.x).vec8()), &s.x_conj))
+        Some(rel_err_vec(
+            &(dq::matrices::c8() * dq8(&s.x).vec8()),
+            &s.x_conj,
+        ))
     });
 }
 
@@ -188,7 +193,9 @@ fn rebuilding_from_rotation_and_translation_gives_the_input() {
 
 #[test]
 fn log_exp_pow() {
-    check_all("log", |s| Some(rel_err_vec(&unit(&s.x).log().vec6(), &s.log)));
+    check_all("log", |s| {
+        Some(rel_err_vec(&unit(&s.x).log().vec6(), &s.log))
+    });
     check_all("exp", |s| {
         let g = PureDualQuat::from_vec6(&dq::Vec6::from_column_slice(&s.g));
         Some(rel_err_vec(&UnitDualQuat::exp(&g).vec8(), &s.exp_g))
@@ -203,7 +210,9 @@ fn q4_q8() {
     check_all("Q4", |s| {
         Some(rel_err(&differential::q4(&unit(&s.x).rotation()), &s.q4))
     });
-    check_all("Q8", |s| Some(rel_err(&differential::q8(&unit(&s.x)), &s.q8)));
+    check_all("Q8", |s| {
+        Some(rel_err(&differential::q8(&unit(&s.x)), &s.q8))
+    });
 }
 
 #[test]
