@@ -34,6 +34,7 @@ import json
 import math
 import os
 import sys
+from importlib import metadata
 
 import mpmath as mp
 import numpy as np
@@ -280,7 +281,7 @@ def main():
     meta = {
         "generator": "tools/reference/gen_dq_fixtures.py",
         "seed": SEED,
-        "dqrobotics": getattr(dqr, "__version__", "26.4.0a7"),
+        "dqrobotics": metadata.version("dqrobotics"),
         "mpmath": mp.__version__,
         "numpy": np.__version__,
         "mpmath_where_im_r_below": IMPRECISE_BELOW,

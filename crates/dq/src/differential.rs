@@ -32,7 +32,7 @@
 //! [`log_rate`].
 
 use crate::matrices::skew;
-use crate::series::{kappa, kappa_prime_over_theta};
+use crate::series::{kappa_given, kappa_prime_over_theta};
 use crate::{DualQuat, Mat3, Mat4x3, Mat6, Mat8x6, Quat, UnitDualQuat, UnitQuat, Vec3, Vec6};
 
 /// The scalars of the half angle that `Q4` and `W^-1` need, from `r` with one `atan2` and no
@@ -52,16 +52,15 @@ struct HalfAngle {
 impl HalfAngle {
     #[inline]
     fn of(r: &UnitQuat) -> HalfAngle {
-        let u = r.log();
-        let theta = u.norm();
-        let s = r.im_norm();
-        // sin(theta) = |Im r| for a unit r; theta = 0 only when |Im r| = 0 and Re r > 0.
+        let (u, theta, s) = r.log_parts();
+        // sin(theta) = |Im r| and cos(theta) = Re r for a unit r; theta = 0 only when
+        // |Im r| = 0 and Re r > 0.
         let sinc = if theta == 0.0 { 1.0 } else { s / theta };
         HalfAngle {
             u,
             theta,
             sinc,
-            kappa: kappa(theta),
+            kappa: kappa_given(theta, r.w, sinc),
         }
     }
 }
@@ -125,14 +124,28 @@ fn q4_dot_with(h: &HalfAngle, u_dot: &Vec3) -> Mat4x3 {
 pub fn q8(x: &UnitDualQuat) -> Mat8x6 {
     let r = x.rotation();
     let q4 = q4(&r);
-    let p = Quat::from_vec3(&x.translation());
+    let half_p = Quat::from_vec3(&x.translation()).scale(0.5);
     let mut m = Mat8x6::zeros();
-    m.fixed_view_mut::<4, 3>(0, 0).copy_from(&q4);
-    m.fixed_view_mut::<4, 3>(4, 0)
-        .copy_from(&(p.hamilton_plus() * q4 * 0.5));
-    // H-4(r) Ī^T: the last three columns of H-4(r).
-    m.fixed_view_mut::<4, 3>(4, 3)
-        .copy_from(&r.hamilton_minus().fixed_view::<4, 3>(0, 1));
+    for j in 0..3 {
+        let col = Quat::new(q4[(0, j)], q4[(1, j)], q4[(2, j)], q4[(3, j)]);
+        // (1/2) H+4(p) Q4: each column is the product (p/2) q_j
+        let lower = half_p * col;
+        // H-4(r) Ī^T: column j is vec4(e_j r), e_j = i, j, k
+        let unit = [Quat::I, Quat::J, Quat::K][j] * r.quat();
+        for (i, (top, low, right)) in [
+            (col.w, lower.w, unit.w),
+            (col.x, lower.x, unit.x),
+            (col.y, lower.y, unit.y),
+            (col.z, lower.z, unit.z),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            m[(i, j)] = top;
+            m[(i + 4, j)] = low;
+            m[(i + 4, j + 3)] = right;
+        }
+    }
     m
 }
 

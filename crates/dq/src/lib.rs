@@ -13,6 +13,23 @@
 //! | [`UnitDualQuat`] | Spin(3) x R3 | a pose `x = r + eps (1/2) p r` (3.9) |
 //! | [`PureDualQuat`] | pure DQs | a logarithm `y = log x`, a twist, a wrench |
 //!
+//! # Example
+//!
+//! ```
+//! use dq::{UnitDualQuat, Vec3, differential};
+//! use nalgebra::Unit;
+//!
+//! // 0.5 rad about z after a translation of 0.3 m along x: x = r + eps (1/2) p r (3.9)
+//! let x = UnitDualQuat::from_axis_angle_translation(
+//!     &Unit::new_normalize(Vec3::z()), 0.5, &Vec3::new(0.3, 0.0, 0.0));
+//! let y = x.log(); // phi n / 2 + eps p / 2
+//! assert!((y.primary - Vec3::new(0.0, 0.0, 0.25)).norm() < 1e-15);
+//! assert!((UnitDualQuat::exp(&y).vec8() - x.vec8()).norm() < 1e-15);
+//! // vec8 dx = Q8(x) vec6 dy (3.14)
+//! let q8 = differential::q8(&x);
+//! assert_eq!(q8.shape(), (8, 6));
+//! ```
+//!
 //! # Conventions (fixed by this project, `docs/math.md`)
 //!
 //! - `vec8 x = [vec4 P(x); vec4 D(x)]`, `vec6 h = [vec3 P(h); vec3 D(h)]` for a pure DQ.

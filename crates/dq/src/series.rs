@@ -2,15 +2,22 @@
 //! their derivatives need, each accurate to a few ulps over `[0, pi]`: a Taylor series where the
 //! closed form cancels (small `theta`), the closed form elsewhere. No 0/0 anywhere.
 
-/// Number of Taylor terms kept; with the switch-over points below, the first neglected term is
-/// below `1e-18` relative to the function value.
-const TERMS: usize = 14;
+/// Taylor terms kept for `kappa` below [`KAPPA_SERIES_BELOW`]: the first neglected term is
+/// `2e-21` relative to `kappa` at the switch-over.
+const KAPPA_TERMS: usize = 9;
+/// Below this `theta` the series of `kappa` is used; above it the closed form, whose
+/// cancellation costs at most a factor 12 in relative error there (`1.3e-15`).
+const KAPPA_SERIES_BELOW: f64 = 0.5;
+/// Taylor terms kept for `kappa'/theta` below [`KAPPA_PRIME_SERIES_BELOW`]: the first neglected
+/// term is below `1e-19` relative to the value at the switch-over.
+const KAPPA_PRIME_TERMS: usize = 14;
+const KAPPA_PRIME_SERIES_BELOW: f64 = 1.5;
 
-/// `a_n = (-1)^n 2n / (2n+1)!`, `n = 1..=TERMS`: `kappa(theta) = sum_n a_n theta^(2n-2)`.
-const KAPPA: [f64; TERMS] = kappa_coefficients();
+/// `a_n = (-1)^n 2n / (2n+1)!`, `n = 1..`: `kappa(theta) = sum_n a_n theta^(2n-2)`.
+const KAPPA: [f64; KAPPA_TERMS] = kappa_coefficients();
 
-/// `b_n = a_n (2n - 2)`, `n = 2..=TERMS+1`: `kappa'(theta)/theta = sum_n b_n theta^(2n-4)`.
-const KAPPA_PRIME_OVER_THETA: [f64; TERMS] = kappa_prime_coefficients();
+/// `b_n = a_n (2n - 2)`, `n = 2..`: `kappa'(theta)/theta = sum_n b_n theta^(2n-4)`.
+const KAPPA_PRIME_OVER_THETA: [f64; KAPPA_PRIME_TERMS] = kappa_prime_coefficients();
 
 const fn factorial(n: usize) -> f64 {
     let mut f = 1.0;
@@ -23,24 +30,24 @@ const fn factorial(n: usize) -> f64 {
 }
 
 const fn a_n(n: usize) -> f64 {
-    let sign = if n % 2 == 0 { 1.0 } else { -1.0 };
+    let sign = if n.is_multiple_of(2) { 1.0 } else { -1.0 };
     sign * (2 * n) as f64 / factorial(2 * n + 1)
 }
 
-const fn kappa_coefficients() -> [f64; TERMS] {
-    let mut c = [0.0; TERMS];
+const fn kappa_coefficients() -> [f64; KAPPA_TERMS] {
+    let mut c = [0.0; KAPPA_TERMS];
     let mut i = 0;
-    while i < TERMS {
+    while i < KAPPA_TERMS {
         c[i] = a_n(i + 1);
         i += 1;
     }
     c
 }
 
-const fn kappa_prime_coefficients() -> [f64; TERMS] {
-    let mut c = [0.0; TERMS];
+const fn kappa_prime_coefficients() -> [f64; KAPPA_PRIME_TERMS] {
+    let mut c = [0.0; KAPPA_PRIME_TERMS];
     let mut i = 0;
-    while i < TERMS {
+    while i < KAPPA_PRIME_TERMS {
         let n = i + 2;
         c[i] = a_n(n) * (2 * n - 2) as f64;
         i += 1;
@@ -50,7 +57,7 @@ const fn kappa_prime_coefficients() -> [f64; TERMS] {
 
 /// Horner evaluation of `sum_i c[i] t^i`.
 #[inline]
-fn horner(c: &[f64; TERMS], t: f64) -> f64 {
+fn horner<const N: usize>(c: &[f64; N], t: f64) -> f64 {
     let mut acc = 0.0;
     for ci in c.iter().rev() {
         acc = acc * t + ci;
@@ -73,11 +80,19 @@ pub(crate) fn sinc(theta: f64) -> f64 {
 ///
 /// `Q4`'s lower block is `Theta I + kappa u u^T` with `u = n theta`, which needs no axis.
 #[inline]
+#[cfg(test)]
 pub(crate) fn kappa(theta: f64) -> f64 {
-    if theta.abs() < 1.0 {
+    kappa_given(theta, theta.cos(), sinc(theta))
+}
+
+/// [`kappa`] from `cos theta` and `Theta` already at hand (for a unit `r`, `cos theta = Re r`
+/// and `Theta = |Im r| / theta`), so that most of the range needs no trigonometric call.
+#[inline]
+pub(crate) fn kappa_given(theta: f64, cos_theta: f64, sinc_theta: f64) -> f64 {
+    if theta.abs() < KAPPA_SERIES_BELOW {
         horner(&KAPPA, theta * theta)
     } else {
-        (theta.cos() - theta.sin() / theta) / (theta * theta)
+        (cos_theta - sinc_theta) / (theta * theta)
     }
 }
 
@@ -85,7 +100,7 @@ pub(crate) fn kappa(theta: f64) -> f64 {
 /// `1/15` at 0. It gives `d kappa / dt = (kappa'/theta) (u . du)` without an axis.
 #[inline]
 pub(crate) fn kappa_prime_over_theta(theta: f64) -> f64 {
-    if theta.abs() < 1.5 {
+    if theta.abs() < KAPPA_PRIME_SERIES_BELOW {
         horner(&KAPPA_PRIME_OVER_THETA, theta * theta)
     } else {
         let (s, c) = theta.sin_cos();
@@ -103,8 +118,11 @@ mod tests {
     #[test]
     fn branches_meet_continuously() {
         for &(f, at) in &[
-            (kappa as fn(f64) -> f64, 1.0),
-            (kappa_prime_over_theta as fn(f64) -> f64, 1.5),
+            (kappa as fn(f64) -> f64, KAPPA_SERIES_BELOW),
+            (
+                kappa_prime_over_theta as fn(f64) -> f64,
+                KAPPA_PRIME_SERIES_BELOW,
+            ),
             (sinc as fn(f64) -> f64, 1e-4),
         ] {
             let below = f(at * (1.0 - 1e-15));

@@ -160,16 +160,24 @@ impl UnitQuat {
     /// arbitrary there; `k` keeps `exp(log r) = r`).
     #[must_use]
     pub fn log(&self) -> Vec3 {
+        self.log_parts().0
+    }
+
+    /// `(log r, theta = |log r|, |Im r|)`, sharing one `atan2` and one square root.
+    #[inline]
+    pub(crate) fn log_parts(&self) -> (Vec3, f64, f64) {
         let v = self.0.vec3();
         let s = self.0.im_norm();
         if s == 0.0 {
             if self.0.w >= 0.0 {
-                Vec3::zeros()
+                (Vec3::zeros(), 0.0, 0.0)
             } else {
-                Vec3::new(0.0, 0.0, core::f64::consts::PI)
+                let pi = core::f64::consts::PI;
+                (Vec3::new(0.0, 0.0, pi), pi, 0.0)
             }
         } else {
-            v * (s.atan2(self.0.w) / s)
+            let theta = s.atan2(self.0.w);
+            (v * (theta / s), theta, s)
         }
     }
 
