@@ -98,6 +98,8 @@ impl fmt::Display for DescriptionWarning {
 
 /// A loaded robot.
 #[derive(Clone, Debug)]
+// Built once when a description loads, never moved in a loop: the size difference is harmless.
+#[allow(clippy::large_enum_variant)]
 pub enum Robot {
     /// One serial chain (an arm, fixed or mounted).
     Serial(SerialChain),
