@@ -1,0 +1,81 @@
+//! `cellctl`: the client tool of a dqcell robot cell.
+//!
+//! Today it has `cellctl model`, which evaluates a robot description at a configuration; the
+//! subcommands that attach to a running cell come with the cell (issues 7 and 10).
+
+mod fs_source;
+mod model_cmd;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// The client tool of a dqcell robot cell.
+#[derive(Parser)]
+#[command(name = "cellctl", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evaluate a robot description at a configuration and print one JSON object.
+    Model(model_cmd::ModelArgs),
+}
+
+/// A failure the user can act on, and the exit status it gets.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: arguments, numbers, a description file. Exit status 2.
+    Input(String),
+    /// Standard output failed (other than a closed pipe). Exit status 1.
+    Output(String),
+}
+
+/// Writes one line to standard output; a reader that went away (`| head`) is not an error.
+pub fn print_line(line: &str) -> Result<(), CliError> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{line}").and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(CliError::Output(format!(
+            "cannot write to standard output: {e}"
+        ))),
+    }
+}
+
+impl CliError {
+    fn exit_code(&self) -> ExitCode {
+        match self {
+            CliError::Input(_) => ExitCode::from(2),
+            CliError::Output(_) => ExitCode::from(1),
+        }
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::Input(m) | CliError::Output(m) => f.write_str(m),
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Model(args) => model_cmd::run(&args),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
