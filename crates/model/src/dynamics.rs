@@ -54,9 +54,9 @@ impl std::error::Error for ForwardDynamicsError {}
 /// Each link's spatial inertia in the reference frame, at the data's frames.
 fn body_inertias(chain: &SerialChain, data: &mut ChainData) {
     for (i, jt) in chain.joints.iter().enumerate() {
-        let k = &data.frames[i + 1];
-        let r = k.rotation().rotation_matrix();
-        let c = k.translation() + r * jt.com;
+        let r = data.frames[i + 1].rotation().rotation_matrix();
+        // K_i's origin is joint i's (the rotation about z does not move it)
+        let c = data.origins[i] + r * jt.com;
         let i_c = r * jt.inertia * r.transpose();
         data.inertias[i] = SpatialInertia::from_com(jt.mass, &c, &i_c);
     }
@@ -136,16 +136,27 @@ pub fn inverse_dynamics<'d>(
     Ok(&data.tau)
 }
 
-/// The gravity torque `g(q)`.
+/// The gravity torque `g(q)`: each link's weight `m_i g` at its centre of mass `c_i` is the
+/// force `(-m_i g, -h_i x g)` (`h_i = m_i c_i`) of Newton-Euler at rest, so only the centres
+/// of mass are needed, not the rotational inertias.
 pub fn gravity<'d>(
     chain: &SerialChain,
     data: &'d mut ChainData,
     q: &[f64],
 ) -> Result<&'d DVector<f64>, SizeError> {
-    prepare(chain, data, q)?;
-    data.qd.iter_mut().for_each(|v| *v = 0.0);
-    data.aux.iter_mut().for_each(|v| *v = 0.0);
-    rnea_full(chain, data, true);
+    chain.check("q", q)?;
+    expand(chain, q, &mut data.q, true);
+    frames_at_full_q(chain, data);
+    let g = chain.gravity();
+    for (i, jt) in chain.joints.iter().enumerate() {
+        let k = &data.frames[i + 1];
+        let h = (data.origins[i] + k.rotation().rotate(&jt.com)) * jt.mass;
+        data.forces[i] = Force {
+            f: -g * jt.mass,
+            n: -h.cross(&g),
+        };
+    }
+    backward_torques(chain, data);
     Ok(&data.tau)
 }
 

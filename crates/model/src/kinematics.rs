@@ -6,16 +6,37 @@
 //! (3.40) is `vec8((1/2) (ds_i x_eff + s_i dx_eff))` with `ds_i = xi_{i-1} x s_i` (the twist of
 //! the body before joint `i` crossed with the axis) and `dx_eff = (1/2) xi_n x_eff`.
 
-use dq::{DualQuat, PureDualQuat, Quat, UnitDualQuat, UnitQuat, Vec3};
+use dq::{DualQuat, PureDualQuat, Quat, UnitDualQuat, Vec3};
 use nalgebra::DMatrix;
 
 use crate::chain::{ChainData, SerialChain, SizeError, expand};
 use crate::spatial::Motion;
 
+/// `x rot_z(angle)`, with `rot_z = cos(angle/2) + k sin(angle/2)`: half the multiplications of
+/// a general DQ product, since `rot_z` has two non-zero coefficients and no dual part.
 #[inline]
-fn rot_z(angle: f64) -> UnitDualQuat {
+fn times_rot_z(x: &UnitDualQuat, angle: f64) -> UnitDualQuat {
     let (s, c) = (0.5 * angle).sin_cos();
-    UnitDualQuat::from_rotation(&UnitQuat::new_unchecked(Quat::new(c, 0.0, 0.0, s)))
+    // h (c + k s) = c h + s (h k), h k = (-z, y, -x, w) for h = (w, x, y, z)
+    let m = |h: &Quat| {
+        Quat::new(
+            c * h.w - s * h.z,
+            c * h.x + s * h.y,
+            c * h.y - s * h.x,
+            c * h.z + s * h.w,
+        )
+    };
+    UnitDualQuat::new_unchecked(DualQuat::new(m(&x.primary), m(&x.dual)))
+}
+
+/// The z axis of the frame of the unit quaternion `r`: the third column of its rotation matrix.
+#[inline]
+fn z_axis(r: &Quat) -> Vec3 {
+    Vec3::new(
+        2.0 * (r.x * r.z + r.w * r.y),
+        2.0 * (r.y * r.z - r.w * r.x),
+        r.w * r.w - r.x * r.x - r.y * r.y + r.z * r.z,
+    )
 }
 
 #[inline]
@@ -40,15 +61,15 @@ pub(crate) fn frames_at_full_q(chain: &SerialChain, data: &mut ChainData) {
     data.frames[0] = k;
     for (i, jt) in chain.joints.iter().enumerate() {
         let j = k * jt.pre;
-        let r = j.rotation();
         let o = j.translation();
-        let z = r.rotate(&Vec3::z());
+        let z = z_axis(&j.primary);
         data.axes[i] = Motion {
             w: z,
             v: o.cross(&z),
         };
+        // K_i = J_i rot_z(q_i) shares J_i's origin and z axis
         data.origins[i] = o;
-        k = j * rot_z(jt.theta + data.q[i]);
+        k = times_rot_z(&j, jt.theta + data.q[i]);
         data.frames[i + 1] = k;
     }
     data.ee = k * chain.ee_offset;
