@@ -28,8 +28,9 @@ crates/model/tests/fixtures/model_reference.json.
 
 Configurations: 50 random ones per description (uniform within the joint limits, widened by 10%
 so that some lie outside; velocities and accelerations N(0, 1)), plus the thesis configurations
-that apply: E1's q0 and its 5- and 3-link variants (LBR4+), E3's q0 and goal (LBR4+), E10's
-whole-body configuration (BAZAR).
+that apply: E1's q0 and its 5- and 3-link variants (LBR4+), E3's q0 and goal (LBR4+), E5's q(0)
+(LWR4+ and BAZAR's right arm; E4's and E8's initial configurations are only shown in figures),
+E10's whole-body configuration (BAZAR).
 """
 
 import json
@@ -389,6 +390,11 @@ def main():
         arm = rob["arm"]
         samples = random_arm_samples(arm, rng, N_RANDOM)
         thesis = []
+        if name in ("lwr4plus.toml", "bazar_right_arm.toml"):
+            z7 = np.zeros(7)
+            e5 = np.array([0, 0.5, math.pi / 2, -math.pi / 2, 0, 0, 0])
+            thesis.append(dict(arm_sample(arm, e5, z7, z7, z7), label="E5 q(0)"))
+            thesis.append(dict(arm_sample(arm, e5, rng.normal(size=7), rng.normal(size=7), rng.normal(size=7)), label="E5 q(0), moving"))
         if name == "lbr4plus.toml":
             z7 = np.zeros(7)
             e1 = np.array([0.3207, -2.2062, 0.3014, 0, 0, 0, 0])

@@ -119,10 +119,17 @@ fn samples(fx: &Value, robot: &str, key: &str) -> Vec<Value> {
     fx["robots"][robot][key].as_array().unwrap().clone()
 }
 
+fn random_and_thesis(fx: &Value, robot: &str) -> Vec<Value> {
+    let mut all = samples(fx, robot, "samples");
+    all.extend(samples(fx, robot, "thesis"));
+    all
+}
+
 #[test]
 fn lwr4plus_against_dqrobotics_and_pinocchio() {
     let fx = fixture();
-    check_arm_robot("lwr4plus.toml", &samples(&fx, "lwr4plus.toml", "samples"));
+    assert!(!samples(&fx, "lwr4plus.toml", "thesis").is_empty());
+    check_arm_robot("lwr4plus.toml", &random_and_thesis(&fx, "lwr4plus.toml"));
 }
 
 #[test]
@@ -130,7 +137,7 @@ fn bazar_right_arm_against_dqrobotics_and_pinocchio() {
     let fx = fixture();
     check_arm_robot(
         "bazar_right_arm.toml",
-        &samples(&fx, "bazar_right_arm.toml", "samples"),
+        &random_and_thesis(&fx, "bazar_right_arm.toml"),
     );
 }
 

@@ -289,3 +289,56 @@ fn locked_joints_give_the_submatrix_and_drop_columns() {
             .is_err()
     );
 }
+
+#[test]
+fn squeezing_an_object_is_internal_and_pushing_it_is_external() {
+    use dq::{PureDualQuat, UnitDualQuat, UnitQuat, Vec3};
+    use model::cooperative::{absolute_pose, external_internal_wrenches, relative_pose};
+    use nalgebra::Unit;
+    // Two tools 0.4 m apart on the world x axis, facing each other along x: the right tool's z
+    // axis points to +x, the left tool's to -x.
+    let right = UnitDualQuat::from_rotation_translation(
+        &UnitQuat::from_axis_angle(
+            &Unit::new_normalize(Vec3::y()),
+            core::f64::consts::FRAC_PI_2,
+        ),
+        &Vec3::new(-0.2, 0.1, 0.8),
+    );
+    let left = UnitDualQuat::from_rotation_translation(
+        &UnitQuat::from_axis_angle(
+            &Unit::new_normalize(Vec3::y()),
+            -core::f64::consts::FRAC_PI_2,
+        ),
+        &Vec3::new(0.2, 0.1, 0.8),
+    );
+    let abs = absolute_pose(&right, &relative_pose(&right, &left));
+    assert!((abs.translation() - Vec3::new(0.0, 0.1, 0.8)).norm() < 1e-15);
+    // each tool feels 5 N along its own z (the object pushing back on both): a squeeze
+    let w = PureDualQuat::new(Vec3::new(0.0, 0.0, 5.0), Vec3::zeros());
+    let (ext, int) = external_internal_wrenches(&abs, &right, &left, &w, &w);
+    assert!(
+        ext.vec6().norm() < 1e-14,
+        "a squeeze has no external wrench: {ext:?}"
+    );
+    assert!((int.primary.norm() - 5.0).abs() < 1e-14);
+    // the same 5 N along world +x on both tools: a push, all external, with no moment about the
+    // midpoint's line of action
+    let push_r = PureDualQuat::new(
+        right.rotation().inverse().rotate(&Vec3::new(5.0, 0.0, 0.0)),
+        Vec3::zeros(),
+    );
+    let push_l = PureDualQuat::new(
+        left.rotation().inverse().rotate(&Vec3::new(5.0, 0.0, 0.0)),
+        Vec3::zeros(),
+    );
+    let (ext, int) = external_internal_wrenches(&abs, &right, &left, &push_r, &push_l);
+    assert!((ext.primary - Vec3::new(10.0, 0.0, 0.0)).norm() < 1e-13);
+    assert!(
+        int.primary.norm() < 1e-13,
+        "equal forces have no internal force"
+    );
+    // the moment is about the reference origin: p x f summed, p the tools' points
+    let expected = Vec3::new(-0.2, 0.1, 0.8).cross(&Vec3::new(5.0, 0.0, 0.0))
+        + Vec3::new(0.2, 0.1, 0.8).cross(&Vec3::new(5.0, 0.0, 0.0));
+    assert!((ext.dual - expected).norm() < 1e-13);
+}
