@@ -14,7 +14,7 @@ own tomllib, builds from them
   DQ_CooperativeDualTaskSpace (relative and absolute poses, relative Jacobian) and
   DQ_HolonomicBase, combined into the whole-body pose and Jacobian by the thesis's (3.46)-(3.47).
   dqrobotics' absolute_pose_jacobian is NOT used: it disagrees with finite differences of
-  dqrobotics' own absolute_pose (by up to 0.7 at random configurations; this script prints the
+  dqrobotics' own absolute_pose (by up to 1.4 at random configurations; this script prints the
   worst), so the absolute Jacobian reference is a Richardson-extrapolated central difference of
   dqrobotics' absolute_pose;
 - a Pinocchio model per arm: one revolute-z joint per DH row, placed by the fixed part of the DH
@@ -344,7 +344,7 @@ def whole_body_sample(rob, q_wb, qd_wb):
     reorder = lambda J: np.hstack([J[:, nl:], J[:, :nl]])
     J_rel = reorder(cdts.relative_pose_jacobian(q12))
     # dqrobotics' absolute_pose_jacobian is not the derivative of its absolute_pose (they differ
-    # by up to 0.7 at random configurations; see ABSOLUTE_JACOBIAN_NOTE), so the reference is a
+    # by up to 1.4 at random configurations; see ABSOLUTE_JACOBIAN_NOTE), so the reference is a
     # Richardson-extrapolated central difference of dqrobotics' absolute_pose (error ~1e-12).
     J_abs_fd = absolute_jacobian_fd(cdts, q12)
     WORST["dqrobotics_absolute_pose_jacobian_vs_fd"] = max(
