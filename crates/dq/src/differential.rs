@@ -198,6 +198,22 @@ fn w_inv_with(h: &HalfAngle) -> Mat3 {
     (Mat3::identity() - s + s * s * beta) * 0.5
 }
 
+/// `W^-T(r) v = v/2 + (u x v)/2 + (beta/2) u x (u x v)`, without forming `W^-1`: where
+/// `u x (u x v) = 0` the `beta` term is dropped, so the product stays finite at `r = -1`
+/// (`beta` infinite) for every `v` parallel to the axis of `log r`. The ACLog stiffness
+/// `K'_phi u = 4 W^-T K_phi u` (4.18) needs exactly that at `x_cd = -1` without the switch.
+#[must_use]
+pub fn w_inv_transpose_mul(r: &UnitQuat, v: &Vec3) -> Vec3 {
+    let h = HalfAngle::of(r);
+    let uv = h.u.cross(v);
+    let uuv = h.u.cross(&uv);
+    let mut out = (v + uv) * 0.5;
+    if uuv != Vec3::zeros() {
+        out += uuv * (-h.kappa / h.sinc * 0.5);
+    }
+    out
+}
+
 /// `d/dt W^-1(r)` along `u_dot`, from the closed form of [`w_inv`] (it equals
 /// `-W^-1 W-dot W^-1`).
 #[must_use]

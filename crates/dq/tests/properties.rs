@@ -398,3 +398,26 @@ fn near_zero_rotation_has_no_zero_over_zero() {
         );
     }
 }
+
+#[test]
+fn w_inv_transpose_mul_is_the_matrix_product_and_finite_at_minus_one() {
+    use dq::differential::w_inv_transpose_mul;
+    for (axis, angle) in [
+        (Vec3::new(1.0, 2.0, -0.5), 0.3),
+        (Vec3::new(0.0, 0.0, 1.0), 1e-9),
+        (Vec3::new(-1.0, 0.4, 0.2), 3.0),
+        (Vec3::new(0.3, -0.2, 0.9), 5.9),
+    ] {
+        let r = UnitQuat::from_axis_angle(&Unit::new_normalize(axis), angle);
+        let v = Vec3::new(0.7, -1.1, 0.4);
+        let m = w_inv(&r).transpose() * v;
+        assert!((w_inv_transpose_mul(&r, &v) - m).amax() < 1e-12 * m.amax().max(1.0));
+    }
+    // at r = -1 (log = pi k) a vector along k maps to half itself
+    let minus_one = -UnitQuat::IDENTITY;
+    let v = Vec3::new(0.0, 0.0, 2.0);
+    assert_eq!(
+        w_inv_transpose_mul(&minus_one, &v),
+        Vec3::new(0.0, 0.0, 1.0)
+    );
+}

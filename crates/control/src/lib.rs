@@ -1,0 +1,11 @@
+//! The controllers of chapter 4: admittance outer loops (section 4.1) and motion inner loops
+//! (sections 4.2-4.3).
+//!
+//! Every controller is a plain value: validated parameters, internal state, and
+//! `step(&mut self, input, dt) -> output`. No clock, no I/O, no allocation in `step`; time
+//! comes in as `dt`. The same step runs in a test, in the simulator and on the robot.
+
+pub mod admittance;
+pub mod params;
+
+pub use params::{ParamError, Spd3, Spd6, SpdMatrix};
