@@ -1,8 +1,10 @@
 //! `cellctl`: the client tool of a dqcell robot cell.
 //!
-//! Today it has `cellctl model`, which evaluates a robot description at a configuration; the
-//! subcommands that attach to a running cell come with the cell (issues 7 and 10).
+//! Today it has `cellctl model`, which evaluates a robot description at a configuration, and
+//! `cellctl admittance`, which runs an admittance law offline on a scenario; the subcommands
+//! that attach to a running cell come with the cell (issues 7 and 10).
 
+mod admittance_cmd;
 mod fs_source;
 mod model_cmd;
 
@@ -22,6 +24,9 @@ struct Cli {
 enum Command {
     /// Evaluate a robot description at a configuration and print one JSON object.
     Model(model_cmd::ModelArgs),
+    /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
+    /// object.
+    Admittance(admittance_cmd::AdmittanceArgs),
 }
 
 /// A failure the user can act on, and the exit status it gets.
@@ -66,6 +71,7 @@ impl std::fmt::Display for CliError {
 fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Model(args) => model_cmd::run(&args),
+        Command::Admittance(args) => admittance_cmd::run(&args),
     }
 }
 
