@@ -6,6 +6,8 @@
 //! comes in as `dt`. The same step runs in a test, in the simulator and on the robot.
 
 pub mod admittance;
+pub mod kinematic;
+pub mod linalg;
 pub mod params;
 
 pub use params::{ParamError, Spd3, Spd6, SpdMatrix};
