@@ -94,10 +94,7 @@ impl Pinv {
         for j in 0..n {
             let s = self.sigma[j];
             self.tmp[j] = if s > cut && s > 0.0 {
-                let mut d = 0.0;
-                for i in 0..m {
-                    d += self.u[(i, j)] * b[i];
-                }
+                let d: f64 = b.iter().take(m).enumerate().map(|(i, bi)| self.u[(i, j)] * bi).sum();
                 d / (s * s)
             } else {
                 0.0
