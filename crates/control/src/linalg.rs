@@ -116,9 +116,15 @@ mod tests {
 
     #[test]
     fn matches_nalgebra_pseudo_inverse_on_a_rank_deficient_matrix() {
-        // 8 x 7 of rank 5
-        let a = DMatrix::from_fn(8, 5, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin())
-            * DMatrix::from_fn(5, 7, |i, j| ((i * 5 + j * 11) as f64 * 0.21).cos());
+        // 8 x 7 of rank 5: a product of pseudo-random 8 x 5 and 5 x 7 factors
+        let mut seed = 12345u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let f = DMatrix::from_fn(8, 5, |_, _| rnd());
+        let g = DMatrix::from_fn(5, 7, |_, _| rnd());
+        let a = f * g;
         let mut p = Pinv::new(8, 7, 1e-10);
         p.factor(&a);
         let b: Vec<f64> = (0..8).map(|i| (i as f64).sin()).collect();
