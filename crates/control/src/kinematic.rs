@@ -15,7 +15,7 @@ use dq::unwinding::{Sheet, switched_argument};
 use dq::{DualQuat, UnitDualQuat, Vec6, Vec8};
 use model::kinematics::{pose_jacobian, pose_jacobian_derivative};
 use model::{ChainData, SerialChain, SizeError};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, SMatrix};
 use serde::{Deserialize, Serialize};
 
 use crate::admittance::PoseTrajectory;
@@ -118,11 +118,30 @@ fn error_argument(x_e: &UnitDualQuat, switch: bool) -> (UnitDualQuat, f64) {
     }
 }
 
-/// `N = H-8(x_d) C8 J` into `out`.
-fn modified_jacobian(x_d: &UnitDualQuat, j: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    let m = x_d.hamilton_minus() * c8();
+/// The 6 x 8 map `L(x_e)`: `vec8 dx_e -> vec6 xi`, `xi = 2 dx_e x_e^*`, the twist of the error.
+/// Both sides of `N qd = b` are derivatives of `x_e`, tangent to the unit DQs at `x_e`, where
+/// `L` is injective: `L N qd = L b` has the same solutions, and its 6 x n matrix is cheaper to
+/// pseudo-invert than the 8 x n `N` (whose rank is at most 6 anyway).
+fn twist_map(x_e: &UnitDualQuat) -> SMatrix<f64, 6, 8> {
+    let h = x_e.conj().hamilton_minus() * 2.0;
+    let mut l = SMatrix::<f64, 6, 8>::zeros();
+    for (k, row) in [1usize, 2, 3, 5, 6, 7].into_iter().enumerate() {
+        l.set_row(k, &h.row(row));
+    }
+    l
+}
+
+/// `L H-8(x_d) C8 J` into `out` (6 x n): the error twist's Jacobian, `L N` with `N =
+/// H-8(x_d) C8 J` (4.34).
+fn reduced_modified_jacobian(
+    l: &SMatrix<f64, 6, 8>,
+    x_d: &UnitDualQuat,
+    j: &DMatrix<f64>,
+    out: &mut DMatrix<f64>,
+) {
+    let m = l * x_d.hamilton_minus() * c8();
     for c in 0..j.ncols() {
-        for r in 0..8 {
+        for r in 0..6 {
             let mut s = 0.0;
             for k in 0..8 {
                 s += m[(r, k)] * j[(k, c)];
@@ -164,8 +183,8 @@ impl FirstOrderKinematic {
         Ok(FirstOrderKinematic {
             params,
             data: ChainData::new(chain),
-            n: DMatrix::zeros(8, n),
-            pinv: Pinv::new(8, n, params.rank_tolerance),
+            n: DMatrix::zeros(6, n),
+            pinv: Pinv::new(6, n, params.rank_tolerance),
             out: vec![0.0; n],
             error: Vec6::zeros(),
         })
@@ -195,9 +214,10 @@ impl FirstOrderKinematic {
         let (a, s) = error_argument(&x_e, self.params.unwinding_switch);
         let y = a.log().vec6();
         let v_y = -(self.params.gain.matrix() * y);
-        modified_jacobian(&reference.x, self.data.jacobian(), &mut self.n);
-        // b = s Q8(a) v_y - vec8(x^* dx_d)
-        let b = q8(&a) * v_y * s - (x.conj() * reference.dx).vec8();
+        let l = twist_map(&x_e);
+        reduced_modified_jacobian(&l, &reference.x, self.data.jacobian(), &mut self.n);
+        // b = s Q8(a) v_y - vec8(x^* dx_d), as a twist
+        let b = l * (q8(&a) * v_y * s - (x.conj() * reference.dx).vec8());
         self.pinv.factor(&self.n);
         self.pinv.solve(b.as_slice(), &mut self.out);
         if !finite(&self.out) {
@@ -231,8 +251,8 @@ impl SecondOrderKinematic {
         Ok(SecondOrderKinematic {
             params,
             data: ChainData::new(chain),
-            n: DMatrix::zeros(8, n),
-            pinv: Pinv::new(8, n, params.rank_tolerance),
+            n: DMatrix::zeros(6, n),
+            pinv: Pinv::new(6, n, params.rank_tolerance),
             out: vec![0.0; n],
             error: Vec6::zeros(),
             error_rate: Vec6::zeros(),
@@ -283,12 +303,17 @@ impl SecondOrderKinematic {
         let y = a.log().vec6();
         let y_dot = log_rate(&a, &da);
         let a_y = -(self.params.gain_d.matrix() * y_dot) - self.params.gain_p.matrix() * y;
-        modified_jacobian(&reference.x, j, &mut self.n);
+        let l = twist_map(&x_e);
+        reduced_modified_jacobian(&l, &reference.x, j, &mut self.n);
         // N qdd = s (Q8(a) a_y + Q8-dot(a) dy) - 2 vec8(dx^* dx_d) - vec8((dJ qd)^* x_d) - vec8(x^* ddx_d)
-        let rhs = (q8(&a) * a_y + q8_dot(&a, &y_dot) * y_dot) * s
-            - (x_dot.conj() * dxd).vec8() * 2.0
-            - (jd_qd.conj() * xd).vec8()
-            - (x.conj() * ddxd).vec8();
+        // N qdd is tangent at x_e; the right side is too: the normal part of a second derivative
+        // on the unit DQs depends only on the velocity, and the desired and actual error share
+        // theirs (dy_e is measured). So L keeps the equation's solutions.
+        let rhs = l
+            * ((q8(&a) * a_y + q8_dot(&a, &y_dot) * y_dot) * s
+                - (x_dot.conj() * dxd).vec8() * 2.0
+                - (jd_qd.conj() * xd).vec8()
+                - (x.conj() * ddxd).vec8());
         self.pinv.factor(&self.n);
         self.pinv.solve(rhs.as_slice(), &mut self.out);
         let k = self.params.dissipation;
