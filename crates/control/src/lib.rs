@@ -6,6 +6,7 @@
 //! comes in as `dt`. The same step runs in a test, in the simulator and on the robot.
 
 pub mod admittance;
+pub mod dynamic;
 pub mod kinematic;
 pub mod linalg;
 pub mod params;

@@ -143,9 +143,97 @@ impl Pinv {
     }
 }
 
+/// The eigen-decomposition of the symmetric `a` (destroyed) by cyclic Jacobi rotations:
+/// `values` descending, `vectors` the matching orthonormal eigenvectors as columns. For a
+/// symmetric positive definite matrix these are its singular values and vectors, at a third of
+/// the cost of a general SVD.
+pub fn symmetric_eigen_in_place(
+    a: &mut DMatrix<f64>,
+    vectors: &mut DMatrix<f64>,
+    values: &mut DVector<f64>,
+) {
+    let n = a.nrows();
+    vectors.fill(0.0);
+    for i in 0..n {
+        vectors[(i, i)] = 1.0;
+    }
+    for _sweep in 0..64 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for p in 0..n {
+            diag += a[(p, p)] * a[(p, p)];
+            for q in (p + 1)..n {
+                off += a[(p, q)] * a[(p, q)];
+            }
+        }
+        if off <= 1e-32 * diag || off == 0.0 {
+            break;
+        }
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[(p, q)];
+                if apq == 0.0 {
+                    continue;
+                }
+                let tau = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let t = tau.signum() / (tau.abs() + (1.0 + tau * tau).sqrt());
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
+                    a[(k, p)] = c * akp - s * akq;
+                    a[(k, q)] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
+                    a[(p, k)] = c * apk - s * aqk;
+                    a[(q, k)] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vp, vq) = (vectors[(k, p)], vectors[(k, q)]);
+                    vectors[(k, p)] = c * vp - s * vq;
+                    vectors[(k, q)] = s * vp + c * vq;
+                }
+            }
+        }
+    }
+    for i in 0..n {
+        values[i] = a[(i, i)];
+    }
+    // selection sort, descending, moving the eigenvector columns along
+    for i in 0..n {
+        let mut best = i;
+        for j in (i + 1)..n {
+            if values[j] > values[best] {
+                best = j;
+            }
+        }
+        if best != i {
+            values.swap_rows(i, best);
+            vectors.swap_columns(i, best);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn eigen_decomposition_reconstructs_the_matrix() {
+        let b = DMatrix::from_fn(5, 5, |i, j| {
+            ((i * 3 + j * 7) % 5) as f64 + if i == j { 6.0 } else { 0.0 }
+        });
+        let m = &b + b.transpose();
+        let mut a = m.clone();
+        let mut v = DMatrix::zeros(5, 5);
+        let mut w = DVector::zeros(5);
+        symmetric_eigen_in_place(&mut a, &mut v, &mut w);
+        let back = &v * DMatrix::from_diagonal(&w) * v.transpose();
+        assert!((back - &m).amax() < 1e-12);
+        assert!(w.iter().zip(w.iter().skip(1)).all(|(a, b)| a >= b));
+        assert!((v.transpose() * &v - DMatrix::identity(5, 5)).amax() < 1e-13);
+    }
 
     #[test]
     fn matches_nalgebra_pseudo_inverse_on_a_rank_deficient_matrix() {
