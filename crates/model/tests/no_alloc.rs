@@ -1,13 +1,10 @@
 //! Every hot-path algorithm runs without touching the heap once its data exists: a counting
 //! global allocator counts this thread's allocations around each call.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
-// The counting allocator below is the only unsafe code in the crate's tests; see its SAFETY note.
-#![allow(unsafe_code)]
+// The counting allocator (common/counting_alloc.rs) is the only unsafe code in the tests; see
+// its SAFETY note.
 
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use common::load;
 use model::dynamics::{
@@ -20,42 +17,10 @@ use model::kinematics::{
 use model::whole_body::{whole_body_kinematics, whole_body_kinematics_derivative};
 use model::{BimanualMobileData, ChainData, MotorInertia, Robot};
 
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
-struct Counting;
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged, so `System`'s
-// guarantees (a valid, suitably aligned block for `layout`, or null) hold for the caller. The only
-// extra work is incrementing a const-initialised thread-local `Cell<usize>`, which neither
-// allocates nor unwinds (`try_with` returns an error instead of panicking during thread
-// teardown, and the result is ignored).
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged; see above.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` was returned by `System` through `alloc`/`realloc` above with `layout`.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: forwarded unchanged; `ptr` came from `System` with `layout`.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn count<R>(f: impl FnOnce() -> R) -> (usize, R) {
-    let before = ALLOCATIONS.with(Cell::get);
-    let r = f();
-    (ALLOCATIONS.with(Cell::get) - before, r)
-}
+use counting_alloc::count;
 
 #[test]
 fn counting_allocator_sees_allocations() {
