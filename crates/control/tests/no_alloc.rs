@@ -120,7 +120,8 @@ fn no_controller_step_allocates() {
         qdd: &qref,
     };
     let dt = 1e-3;
-    let mut calls: Vec<(&str, Box<dyn FnMut()>)> = vec![
+    type Call<'a> = Box<dyn FnMut() + 'a>;
+    let mut calls: Vec<(&str, Call)> = vec![
         (
             "aclog",
             Box::new(|| {
@@ -178,7 +179,7 @@ fn no_controller_step_allocates() {
     ];
     for (name, call) in calls.iter_mut() {
         call();
-        let (n, ()) = count(|| call());
+        let (n, ()) = count(call);
         assert_eq!(n, 0, "{name} allocated {n} times in one step");
     }
 }
