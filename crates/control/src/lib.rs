@@ -7,8 +7,10 @@
 
 pub mod admittance;
 pub mod dynamic;
+pub mod filter;
 pub mod kinematic;
 pub mod linalg;
 pub mod params;
+pub mod task_space;
 
 pub use params::{ParamError, Spd3, Spd6, SpdMatrix};
