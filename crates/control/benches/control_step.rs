@@ -103,6 +103,34 @@ fn bench(c: &mut Criterion) {
                 .unwrap();
         })
     });
+    use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
+    let gains = JointGains::uniform(7, 100.0, 20.0, 50.0, 1.0);
+    let mut acd = Adaptive::new(
+        AdaptiveParams {
+            gains,
+            alpha: 0.5,
+            rates: vec![0.1; 7],
+            initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+            kind: AdaptiveKind::Acd {
+                return_rate: vec![10.0; 7],
+            },
+        },
+        &chain,
+    )
+    .unwrap();
+    let zeros = [0.0; 7];
+    let qdes = [0.2, 0.6, -0.1, -1.2, 0.1, 0.7, 0.0];
+    let reference = JointReference {
+        q: &qdes,
+        qd: &zeros,
+        qdd: &zeros,
+    };
+    c.bench_function("acd_step", |bn| {
+        bn.iter(|| {
+            acd.step(&chain, black_box(&q), black_box(&qd), &reference, 2e-3)
+                .unwrap();
+        })
+    });
     let _ = Vec6::zeros();
 }
 

@@ -449,6 +449,42 @@ impl Adaptive {
         }
         self.outer.save();
         self.outer.update(q, qd, reference, dt);
+        self.tau.copy_from_slice(&self.outer.a_q);
+        match self.model_and_adaptation(chain, q, qd, dt) {
+            Ok(()) => Ok(&self.tau),
+            Err(e) => {
+                self.outer.restore();
+                Err(e)
+            }
+        }
+    }
+
+    /// The references `qd_r`, `qdd_r` (set by the caller).
+    pub(crate) fn references_mut(&mut self) -> (&mut [f64], &mut [f64]) {
+        (&mut self.qd_r, &mut self.qdd_r)
+    }
+
+    /// The torque buffer, to be filled with the law's own term before
+    /// [`Adaptive::model_and_adaptation`].
+    pub(crate) fn torque_mut(&mut self) -> &mut [f64] {
+        &mut self.tau
+    }
+
+    /// The torques.
+    pub(crate) fn torque(&self) -> &[f64] {
+        &self.tau
+    }
+
+    /// Adds `v(q, qd, qd_r, qdd_r) + Y a_hat` (4.45)-(4.46) to the torque buffer, then advances
+    /// the estimates by the adaptation law over `dt` (unchanged if the result is not finite).
+    pub(crate) fn model_and_adaptation(
+        &mut self,
+        chain: &SerialChain,
+        q: &[f64],
+        qd: &[f64],
+        dt: f64,
+    ) -> Result<(), DynamicStepError> {
+        let n = q.len();
         // v = M qdd_r + C(q, qd) qd_r + g (4.45)
         let m = mass_matrix(chain, &mut self.data, q, MotorInertia::Exclude)?;
         self.scratch.copy_from(m);
@@ -457,7 +493,7 @@ impl Adaptive {
             for j in 0..n {
                 s += self.scratch[(i, j)] * self.qdd_r[j];
             }
-            self.tau[i] = self.outer.a_q[i] + s;
+            self.tau[i] += s;
         }
         let c = coriolis(chain, &mut self.data, q, qd, &self.qd_r)?;
         for i in 0..n {
@@ -495,7 +531,6 @@ impl Adaptive {
             }
         }
         if !all_finite(&self.tau) || !all_finite(&self.nu) {
-            self.outer.restore();
             return Err(DynamicStepError::Singular);
         }
         // adaptation, Euler at dt
@@ -558,6 +593,6 @@ impl Adaptive {
                 }
             }
         }
-        Ok(&self.tau)
+        Ok(())
     }
 }

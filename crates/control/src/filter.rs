@@ -49,11 +49,11 @@ impl JointFilter {
             if !self.started {
                 self.reset(q);
             } else {
-                for i in 0..q.len() {
-                    let prev = self.q_hat[i];
-                    let next = self.alpha * q[i] + (1.0 - self.alpha) * prev;
-                    self.qd_hat[i] = (next - prev) / dt;
-                    self.q_hat[i] = next;
+                for ((qh, qdh), qi) in self.q_hat.iter_mut().zip(self.qd_hat.iter_mut()).zip(q) {
+                    let prev = *qh;
+                    let next = self.alpha * qi + (1.0 - self.alpha) * prev;
+                    *qdh = (next - prev) / dt;
+                    *qh = next;
                 }
             }
         }
@@ -78,7 +78,11 @@ mod tests {
         // a first-order filter lags a ramp by (1 - a)/a samples; the slope is exact
         let t = 1999.0 * dt;
         assert!((last.1 - 0.5).abs() < 1e-9, "{}", last.1);
-        assert!((last.0 - 0.5 * (t - dt * 0.7 / 0.3)).abs() < 1e-9, "{}", last.0);
+        assert!(
+            (last.0 - 0.5 * (t - dt * 0.7 / 0.3)).abs() < 1e-9,
+            "{}",
+            last.0
+        );
         assert!(JointFilter::new(1, 0.0).is_err());
         assert!(JointFilter::new(1, 1.5).is_err());
         // a NaN sample is ignored

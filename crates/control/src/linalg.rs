@@ -175,24 +175,44 @@ pub fn symmetric_eigen_in_place(
                 if apq == 0.0 {
                     continue;
                 }
-                let tau = (a[(q, q)] - a[(p, p)]) / (2.0 * apq);
+                let (app, aqq) = (a[(p, p)], a[(q, q)]);
+                let tau = (aqq - app) / (2.0 * apq);
                 let t = tau.signum() / (tau.abs() + (1.0 + tau * tau).sqrt());
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[(k, p)], a[(k, q)]);
-                    a[(k, p)] = c * akp - s * akq;
-                    a[(k, q)] = s * akp + c * akq;
+                // A' = J^T A J on the symmetric A: columns p and q (contiguous), mirrored into
+                // rows p and q, and the 2 x 2 block in closed form (a'_pq = 0)
+                {
+                    let data = a.as_mut_slice();
+                    let (head, tail) = data.split_at_mut(q * n);
+                    let (cp, cq) = (&mut head[p * n..(p + 1) * n], &mut tail[..n]);
+                    for k in 0..n {
+                        if k == p || k == q {
+                            continue;
+                        }
+                        let (akp, akq) = (cp[k], cq[k]);
+                        cp[k] = c * akp - s * akq;
+                        cq[k] = s * akp + c * akq;
+                    }
                 }
                 for k in 0..n {
-                    let (apk, aqk) = (a[(p, k)], a[(q, k)]);
-                    a[(p, k)] = c * apk - s * aqk;
-                    a[(q, k)] = s * apk + c * aqk;
+                    if k == p || k == q {
+                        continue;
+                    }
+                    a[(p, k)] = a[(k, p)];
+                    a[(q, k)] = a[(k, q)];
                 }
-                for k in 0..n {
-                    let (vp, vq) = (vectors[(k, p)], vectors[(k, q)]);
-                    vectors[(k, p)] = c * vp - s * vq;
-                    vectors[(k, q)] = s * vp + c * vq;
+                a[(p, p)] = c * c * app - 2.0 * c * s * apq + s * s * aqq;
+                a[(q, q)] = s * s * app + 2.0 * c * s * apq + c * c * aqq;
+                a[(p, q)] = 0.0;
+                a[(q, p)] = 0.0;
+                let v = vectors.as_mut_slice();
+                let (head, tail) = v.split_at_mut(q * n);
+                let (vp, vq) = (&mut head[p * n..(p + 1) * n], &mut tail[..n]);
+                for (x, y) in vp.iter_mut().zip(vq.iter_mut()) {
+                    let (a0, b0) = (*x, *y);
+                    *x = c * a0 - s * b0;
+                    *y = s * a0 + c * b0;
                 }
             }
         }

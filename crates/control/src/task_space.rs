@@ -65,7 +65,14 @@ pub struct TaskSpaceController {
 }
 
 /// `out = (J^+ J) K_q J^+ v` for an 8-vector `v`, given `J` factorized in `pinv`.
-fn mapped(pinv: &mut Pinv, j: &DMatrix<f64>, kq: &[f64], v: &[f64; 8], tmp: &mut [f64], out: &mut [f64]) {
+fn mapped(
+    pinv: &mut Pinv,
+    j: &DMatrix<f64>,
+    kq: &[f64],
+    v: &[f64; 8],
+    tmp: &mut [f64],
+    out: &mut [f64],
+) {
     pinv.solve(v, tmp);
     for (t, k) in tmp.iter_mut().zip(kq) {
         *t *= k;
@@ -116,7 +123,11 @@ impl TaskSpaceController {
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
         let x = self.data.end_effector().vec8();
-        let (xd, dxd, ddxd) = (reference.x.vec8(), reference.dx.vec8(), reference.ddx.vec8());
+        let (xd, dxd, ddxd) = (
+            reference.x.vec8(),
+            reference.dx.vec8(),
+            reference.ddx.vec8(),
+        );
         let (mut x_e, mut dx_e, mut feed) = ([0.0; 8], [0.0; 8], [0.0; 8]);
         for r in 0..8 {
             let (mut v, mut a) = (0.0, 0.0);
@@ -150,7 +161,14 @@ impl TaskSpaceController {
         match self.law {
             TaskLaw::Tidfl => {
                 self.work.copy_from_slice(&self.tau);
-                let t = inverse_dynamics(chain, &mut self.data, q, qd, &self.work, MotorInertia::Exclude)?;
+                let t = inverse_dynamics(
+                    chain,
+                    &mut self.data,
+                    q,
+                    qd,
+                    &self.work,
+                    MotorInertia::Exclude,
+                )?;
                 self.tau.copy_from_slice(t.as_slice());
             }
             TaskLaw::Tpid => {
@@ -165,5 +183,124 @@ impl TaskSpaceController {
         }
         self.integral = integral;
         Ok(&self.tau)
+    }
+}
+
+/// TAC, the task-space adaptive controller (4.61): `tau = J^T a_x + v(q, qd, qd_r, qdd_r) +
+/// Y a_hat`, with `a_x` of (4.59) mapped by (5.4), `qd_r = J^+ vec8 dx_r`, `qdd_r = J^+ (vec8
+/// ddx_r - dJ qd_r)`, `dx_r = dx_d - alpha x_e`, `ddx_r = ddx_d - alpha dx_e`, and the adaptation
+/// of the joint-space law (4.51) or (4.56), chosen by `adaptive.kind`.
+#[derive(Clone, Debug)]
+pub struct TaskAdaptive {
+    gains: TaskGains,
+    adaptive: crate::dynamic::Adaptive,
+    alpha: f64,
+    data: ChainData,
+    pinv: Pinv,
+    integral: [f64; 8],
+    work: Vec<f64>,
+    work2: Vec<f64>,
+}
+
+impl TaskAdaptive {
+    /// The controller for `chain`; `adaptive.gains` are not used (the task gains are).
+    pub fn new(
+        gains: TaskGains,
+        adaptive: crate::dynamic::AdaptiveParams,
+        chain: &SerialChain,
+    ) -> Result<Self, ParamError> {
+        let n = chain.dof();
+        gains.validate(n)?;
+        let alpha = adaptive.alpha;
+        Ok(TaskAdaptive {
+            adaptive: crate::dynamic::Adaptive::new(adaptive, chain)?,
+            gains,
+            alpha,
+            data: ChainData::new(chain),
+            pinv: Pinv::new(8, n, 1e-9),
+            integral: [0.0; 8],
+            work: vec![0.0; n],
+            work2: vec![0.0; n],
+        })
+    }
+
+    /// The adaptive part (its estimates, bounds).
+    #[must_use]
+    pub fn adaptive(&self) -> &crate::dynamic::Adaptive {
+        &self.adaptive
+    }
+
+    /// The joint torques at `(q, qd)` tracking the pose trajectory, then the adaptation step.
+    pub fn step(
+        &mut self,
+        chain: &SerialChain,
+        q: &[f64],
+        qd: &[f64],
+        reference: &PoseTrajectory,
+        dt: f64,
+    ) -> Result<&[f64], DynamicStepError> {
+        let n = chain.dof();
+        if !(q.iter().chain(qd).all(|v| v.is_finite())
+            && reference.x.is_finite()
+            && reference.dx.is_finite()
+            && reference.ddx.is_finite()
+            && dt.is_finite()
+            && dt > 0.0)
+        {
+            return Err(DynamicStepError::BadInput);
+        }
+        pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
+        let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
+        let x = self.data.end_effector().vec8();
+        let (xd, dxd, ddxd) = (
+            reference.x.vec8(),
+            reference.dx.vec8(),
+            reference.ddx.vec8(),
+        );
+        let (mut x_e, mut dx_e, mut dx_r) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+        for r in 0..8 {
+            let v: f64 = (0..n).map(|c| j[(r, c)] * qd[c]).sum();
+            x_e[r] = x[r] - xd[r];
+            dx_e[r] = v - dxd[r];
+            dx_r[r] = dxd[r] - self.alpha * x_e[r];
+        }
+        let mut integral = self.integral;
+        for r in 0..8 {
+            let lim = self.gains.integral_limits[r];
+            integral[r] = (integral[r] + dt * x_e[r]).clamp(-lim, lim);
+        }
+        self.pinv.factor(j);
+        // qd_r = J^+ dx_r, qdd_r = J^+ (ddx_r - dJ qd_r)
+        self.pinv.solve(&dx_r, &mut self.work);
+        let mut ddx_r = [0.0; 8];
+        for r in 0..8 {
+            let jdq: f64 = (0..n).map(|c| jd[(r, c)] * self.work[c]).sum();
+            ddx_r[r] = ddxd[r] - self.alpha * dx_e[r] - jdq;
+        }
+        self.pinv.solve(&ddx_r, &mut self.work2);
+        {
+            let (qd_r, qdd_r) = self.adaptive.references_mut();
+            qd_r.copy_from_slice(&self.work);
+            qdd_r.copy_from_slice(&self.work2);
+        }
+        // J^T a_x = J^T ddx_d - (J^+ J)(K_Dq J^+ dx_e + K_Pq J^+ x_e + K_Iq J^+ int x_e) (5.4),
+        // (J^+ J)^T = J^+ J being an orthogonal projector
+        {
+            let tau = self.adaptive.torque_mut();
+            for (c, t) in tau.iter_mut().enumerate() {
+                *t = (0..8).map(|r| j[(r, c)] * ddxd[r]).sum();
+            }
+        }
+        let g = &self.gains.joint;
+        for (gains, v) in [(&g.kd, &dx_e), (&g.kp, &x_e), (&g.ki, &integral)] {
+            mapped(&mut self.pinv, j, gains, v, &mut self.work, &mut self.work2);
+            let tau = self.adaptive.torque_mut();
+            for (t, w) in tau.iter_mut().zip(&self.work2) {
+                *t -= w;
+            }
+        }
+        self.adaptive.model_and_adaptation(chain, q, qd, dt)?;
+        self.integral = integral;
+        Ok(self.adaptive.torque())
     }
 }

@@ -113,6 +113,37 @@ fn no_controller_step_allocates() {
         &chain,
     )
     .unwrap();
+    let tgains = control::task_space::TaskGains {
+        joint: JointGains::uniform(7, 25.0, 10.0, 10.0, 1.0),
+        integral_limits: [1.0, 1.0, 1.0, 1.0, 0.06, 0.06, 0.06, 0.06],
+    };
+    let mut tpid = control::task_space::TaskSpaceController::new(
+        control::task_space::TaskLaw::Tpid,
+        tgains.clone(),
+        &chain,
+    )
+    .unwrap();
+    let mut tidfl = control::task_space::TaskSpaceController::new(
+        control::task_space::TaskLaw::Tidfl,
+        tgains.clone(),
+        &chain,
+    )
+    .unwrap();
+    let mut tac = control::task_space::TaskAdaptive::new(
+        tgains,
+        AdaptiveParams {
+            gains: JointGains::uniform(7, 25.0, 10.0, 10.0, 1.0),
+            alpha: 0.5,
+            rates: vec![0.1; 7],
+            initial: vec![0.05; 7],
+            kind: AdaptiveKind::Acd {
+                return_rate: vec![10.0; 7],
+            },
+        },
+        &chain,
+    )
+    .unwrap();
+    let mut filter = control::filter::JointFilter::new(7, 0.3).unwrap();
     let qref = [0.0; 7];
     let reference = JointReference {
         q: &qref,
@@ -174,6 +205,30 @@ fn no_controller_step_allocates() {
             "acd",
             Box::new(|| {
                 acd.step(&chain, &q, &qd, &reference, dt).unwrap();
+            }),
+        ),
+        (
+            "tpid",
+            Box::new(|| {
+                tpid.step(&chain, &q, &qd, &desired, dt).unwrap();
+            }),
+        ),
+        (
+            "tidfl",
+            Box::new(|| {
+                tidfl.step(&chain, &q, &qd, &desired, dt).unwrap();
+            }),
+        ),
+        (
+            "tac",
+            Box::new(|| {
+                tac.step(&chain, &q, &qd, &desired, dt).unwrap();
+            }),
+        ),
+        (
+            "filter",
+            Box::new(|| {
+                filter.update(&q, dt);
             }),
         ),
     ];
