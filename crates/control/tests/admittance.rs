@@ -444,3 +444,79 @@ fn bad_inputs_are_refused_and_leave_the_state() {
     assert!(Spd3::try_new(Mat3::new(1.0, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)).is_err());
     assert!(Spd6::scaled_identity(f64::NAN).is_err());
 }
+
+// ------------------------------------------------------------------------------ twist ACLog
+
+#[test]
+fn twist_aclog_is_aclog_under_the_transformed_wrench() {
+    // M_dxi dxi + B_dxi xi + K_dxi y = -I# psi with xi = A zeta is M_d dzeta + B_d zeta + K'_d y
+    // = -A^T I# psi: ACLog under the wrench [f; m - p_cd x f]. Both integrate the same way.
+    use control::admittance::AcLogTwist;
+    let params = anisotropic(true);
+    let x0 = random_pose([0.2, -0.5, 0.7], 1.1, [0.1, 0.05, -0.08]);
+    let zeta0 = Vec6::from([0.1, -0.2, 0.05, 0.02, 0.0, -0.03]);
+    let psi = PureDualQuat::new(Vec3::new(2.0, -1.0, 0.5), Vec3::new(0.1, 0.3, -0.2));
+    // both integrate zeta the same way: the trajectories agree to rounding, at any dt
+    let gap = |dt: f64| {
+        let mut tw = AcLogTwist::new(params);
+        tw.reset(x0, dq::differential::a(&x0) * zeta0);
+        let mut al = AcLog::new(params);
+        al.reset(x0, zeta0);
+        let mut worst: f64 = 0.0;
+        for _ in 0..((0.5 / dt) as usize) {
+            let p = al.displacement().translation();
+            let equivalent = PureDualQuat::new(psi.primary, psi.dual - p.cross(&psi.primary));
+            tw.step_displacement(&psi, dt).unwrap();
+            al.step_displacement(&equivalent, dt).unwrap();
+            worst = worst.max((tw.displacement().vec8() - al.displacement().vec8()).amax());
+        }
+        assert!((tw.energy() - al.energy()).abs() < 1e-2 * al.energy().max(1.0));
+        worst
+    };
+    let (g1, g2) = (gap(1e-3), gap(2.5e-4));
+    eprintln!("twist law vs ACLog: {g1:.2e} at dt = 1e-3, {g2:.2e} at dt = 2.5e-4");
+    assert!(g1 < 1e-12 && g2 < 1e-12, "{g1} {g2}");
+}
+
+#[test]
+fn twist_aclog_feels_the_lever_arm_of_a_force() {
+    // a pure force at an end-effector 0.2 m from the compliant frame: the twist law turns (the
+    // lever arm makes a moment), ACLog, which only rotates the wrench (3.31), does not
+    use control::admittance::{AcLogTwist, TwistAdmittanceInput};
+    let params = aclog_params(true);
+    let desired = PoseTrajectory::at_rest(UnitDualQuat::IDENTITY);
+    let x_eff = UnitDualQuat::from_translation(&Vec3::new(0.0, 0.0, 0.2));
+    let force = PureDualQuat::new(Vec3::new(5.0, 0.0, 0.0), Vec3::zeros());
+    let mut tw = AcLogTwist::new(params);
+    let mut al = AcLog::new(params);
+    for _ in 0..2000 {
+        tw.step(
+            &TwistAdmittanceInput {
+                desired,
+                wrench: force,
+                x_eff,
+            },
+            1e-3,
+        )
+        .unwrap();
+        al.step(
+            &AdmittanceInput {
+                desired,
+                wrench: force,
+                r_eff: x_eff.rotation(),
+            },
+            1e-3,
+        )
+        .unwrap();
+    }
+    assert!(
+        tw.displacement().angle() > 1e-3,
+        "the twist law turned: {}",
+        tw.displacement().angle()
+    );
+    assert!(
+        al.displacement().angle() < 1e-12,
+        "ACLog did not: {}",
+        al.displacement().angle()
+    );
+}
