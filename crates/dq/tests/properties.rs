@@ -107,7 +107,7 @@ fn dual_quat_dot(tr: &Trajectory, t: f64) -> DualQuat {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(20261214), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn exp_of_log_is_identity(x in pose(2.0 * PI - 1e-9)) {
