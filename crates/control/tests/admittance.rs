@@ -521,3 +521,38 @@ fn twist_aclog_feels_the_lever_arm_of_a_force() {
         al.displacement().angle()
     );
 }
+
+#[test]
+fn whole_body_admittance_moves_the_absolute_pose_and_keeps_the_relative_one() {
+    // E10's idea: a wrench that is purely external moves the absolute compliant pose away and
+    // back; the relative compliant pose, driven by the (zero) internal wrench, stays
+    use control::admittance::{WholeBodyAdmittance, WholeBodyAdmittanceInput};
+    let p = aclog_params(true);
+    let mut wb = WholeBodyAdmittance::new(p, p);
+    let abs_d = PoseTrajectory::at_rest(random_pose([0.0, 0.0, 1.0], 0.3, [0.5, 0.0, 1.0]));
+    let rel_d = PoseTrajectory::at_rest(random_pose([0.0, 1.0, 0.0], PI, [0.0, 0.4, 0.0]));
+    let push = PureDualQuat::new(Vec3::new(20.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 0.0));
+    let mut max_dev: f64 = 0.0;
+    let mut rel_dev: f64 = 0.0;
+    let mut last = None;
+    for k in 0..50_000 {
+        let external = if k < 25_000 { push } else { PureDualQuat::ZERO };
+        let input = WholeBodyAdmittanceInput {
+            absolute: abs_d,
+            relative: rel_d,
+            external,
+            internal: PureDualQuat::ZERO,
+        };
+        let out = wb.step(&input, 1e-3).unwrap();
+        max_dev = max_dev.max((out.absolute.x.translation() - abs_d.x.translation()).norm());
+        rel_dev = rel_dev.max((out.relative.x.vec8() - rel_d.x.vec8()).amax());
+        last = Some(out);
+    }
+    let last = last.unwrap();
+    assert!(max_dev > 0.05, "the absolute pose moved away: {max_dev}");
+    assert!(
+        (last.absolute.x.translation() - abs_d.x.translation()).norm() < 1e-3,
+        "and came back"
+    );
+    assert!(rel_dev < 1e-15, "the relative pose stayed: {rel_dev}");
+}
