@@ -131,13 +131,14 @@ fn twist_map(x_e: &UnitDualQuat) -> SMatrix<f64, 6, 8> {
     l
 }
 
-/// `L H-8(x_d) C8 J` into `out` (6 x n): the error twist's Jacobian, `L N` with `N =
-/// H-8(x_d) C8 J` (4.34).
+/// `L H-8(x_d) C8 J` into rows `row0..row0 + 6` of `out`: the error twist's Jacobian, `L N`
+/// with `N = H-8(x_d) C8 J` (4.34).
 fn reduced_modified_jacobian(
     l: &SMatrix<f64, 6, 8>,
     x_d: &UnitDualQuat,
     j: &DMatrix<f64>,
     out: &mut DMatrix<f64>,
+    row0: usize,
 ) {
     let m = l * x_d.hamilton_minus() * c8();
     for c in 0..j.ncols() {
@@ -146,7 +147,7 @@ fn reduced_modified_jacobian(
             for k in 0..8 {
                 s += m[(r, k)] * j[(k, c)];
             }
-            out[(r, c)] = s;
+            out[(row0 + r, c)] = s;
         }
     }
 }
@@ -215,7 +216,7 @@ impl FirstOrderKinematic {
         let y = a.log().vec6();
         let v_y = -(self.params.gain.matrix() * y);
         let l = twist_map(&x_e);
-        reduced_modified_jacobian(&l, &reference.x, self.data.jacobian(), &mut self.n);
+        reduced_modified_jacobian(&l, &reference.x, self.data.jacobian(), &mut self.n, 0);
         // b = s Q8(a) v_y - vec8(x^* dx_d), as a twist
         let b = l * (q8(&a) * v_y * s - (x.conj() * reference.dx).vec8());
         self.pinv.factor(&self.n);
@@ -286,34 +287,8 @@ impl SecondOrderKinematic {
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
         let x = *self.data.end_effector();
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
-        let mut xd_v = Vec8::zeros();
-        let mut jdqd = Vec8::zeros();
-        for (c, v) in qd.iter().enumerate() {
-            for r in 0..8 {
-                xd_v[r] += j[(r, c)] * v;
-                jdqd[r] += jd[(r, c)] * v;
-            }
-        }
-        let (x_dot, jd_qd) = (dq_of(&xd_v), dq_of(&jdqd));
-        let (xd, dxd, ddxd) = (reference.x.dual_quat(), reference.dx, reference.ddx);
-        let x_e = x.inverse() * reference.x;
-        let dx_e = x_dot.conj() * xd + x.conj() * dxd;
-        let (a, s) = error_argument(&x_e, self.params.unwinding_switch);
-        let da = dx_e.scale(s);
-        let y = a.log().vec6();
-        let y_dot = log_rate(&a, &da);
-        let a_y = -(self.params.gain_d.matrix() * y_dot) - self.params.gain_p.matrix() * y;
-        let l = twist_map(&x_e);
-        reduced_modified_jacobian(&l, &reference.x, j, &mut self.n);
-        // N qdd = s (Q8(a) a_y + Q8-dot(a) dy) - 2 vec8(dx^* dx_d) - vec8((dJ qd)^* x_d) - vec8(x^* ddx_d)
-        // N qdd is tangent at x_e; the right side is too: the normal part of a second derivative
-        // on the unit DQs depends only on the velocity, and the desired and actual error share
-        // theirs (dy_e is measured). So L keeps the equation's solutions.
-        let rhs = l
-            * ((q8(&a) * a_y + q8_dot(&a, &y_dot) * y_dot) * s
-                - (x_dot.conj() * dxd).vec8() * 2.0
-                - (jd_qd.conj() * xd).vec8()
-                - (x.conj() * ddxd).vec8());
+        let (y, y_dot, rhs) =
+            second_order_block(&x, j, jd, qd, reference, &self.params, &mut self.n, 0);
         self.pinv.factor(&self.n);
         self.pinv.solve(rhs.as_slice(), &mut self.out);
         let k = self.params.dissipation;
@@ -328,6 +303,146 @@ impl SecondOrderKinematic {
         }
         self.error = y;
         self.error_rate = y_dot;
+        Ok(&self.out)
+    }
+}
+
+/// One task of the second-order law (4.36): writes its 6 rows `L N` of the error twist's
+/// Jacobian into `n_out` from row `row0` and returns `(y_e, dy_e, L rhs)`, the right side
+/// `s (Q8(a) a_y + Q8-dot(a) dy) - 2 vec8(dx^* dx_d) - vec8((dJ qd)^* x_d) - vec8(x^* ddx_d)`.
+/// `N qdd` is tangent at `x_e`; so is the right side (the normal part of a second derivative on
+/// the unit DQs depends only on the velocity, which the desired and actual error share), so `L`
+/// keeps the equation's solutions.
+#[allow(clippy::too_many_arguments)]
+fn second_order_block(
+    x: &UnitDualQuat,
+    j: &DMatrix<f64>,
+    jd: &DMatrix<f64>,
+    qd: &[f64],
+    reference: &PoseTrajectory,
+    params: &SecondOrderParams,
+    n_out: &mut DMatrix<f64>,
+    row0: usize,
+) -> (Vec6, Vec6, Vec6) {
+    let mut xd_v = Vec8::zeros();
+    let mut jdqd = Vec8::zeros();
+    for (c, v) in qd.iter().enumerate() {
+        for r in 0..8 {
+            xd_v[r] += j[(r, c)] * v;
+            jdqd[r] += jd[(r, c)] * v;
+        }
+    }
+    let (x_dot, jd_qd) = (dq_of(&xd_v), dq_of(&jdqd));
+    let (xd, dxd, ddxd) = (reference.x.dual_quat(), reference.dx, reference.ddx);
+    let x_e = x.inverse() * reference.x;
+    let dx_e = x_dot.conj() * xd + x.conj() * dxd;
+    let (a, s) = error_argument(&x_e, params.unwinding_switch);
+    let da = dx_e.scale(s);
+    let y = a.log().vec6();
+    let y_dot = log_rate(&a, &da);
+    let a_y = -(params.gain_d.matrix() * y_dot) - params.gain_p.matrix() * y;
+    let l = twist_map(&x_e);
+    reduced_modified_jacobian(&l, &reference.x, j, n_out, row0);
+    let rhs = l
+        * ((q8(&a) * a_y + q8_dot(&a, &y_dot) * y_dot) * s
+            - (x_dot.conj() * dxd).vec8() * 2.0
+            - (jd_qd.conj() * xd).vec8()
+            - (x.conj() * ddxd).vec8());
+    (y, y_dot, rhs)
+}
+
+/// The whole-body second-order kinematic controller (section 4.2.3) of a bimanual mobile
+/// manipulator: the absolute task (`x_ba`, (3.46)-(3.47)) and the relative task ((3.41),
+/// (3.43)) stacked, `qdd_wb = N_wb^+ (Q8_wb a_y_wb + z_2wb) + k_dis (1 |dy_wb| - qd_wb)`, over
+/// `q_wb = [x, y, phi, q_right, q_left]`. The text's `a_ywb = -K_Dwb dy_wb - K_Pwb y_wb` (it
+/// puts a dot on both) is used, with the same gains on both tasks.
+#[derive(Clone, Debug)]
+pub struct WholeBodyKinematic {
+    params: SecondOrderParams,
+    data: model::BimanualMobileData,
+    n: DMatrix<f64>,
+    pinv: Pinv,
+    rhs: [f64; 12],
+    out: Vec<f64>,
+    error: [Vec6; 2],
+}
+
+impl WholeBodyKinematic {
+    /// The controller for `robot`.
+    pub fn new(
+        params: SecondOrderParams,
+        robot: &model::BimanualMobile,
+    ) -> Result<Self, ParamError> {
+        params.validate()?;
+        let n = robot.dof();
+        Ok(WholeBodyKinematic {
+            params,
+            data: model::BimanualMobileData::new(robot),
+            n: DMatrix::zeros(12, n),
+            pinv: Pinv::new(12, n, params.rank_tolerance),
+            rhs: [0.0; 12],
+            out: vec![0.0; n],
+            error: [Vec6::zeros(); 2],
+        })
+    }
+
+    /// `[y_abs, y_rel]` of the last step.
+    #[must_use]
+    pub fn error(&self) -> &[Vec6; 2] {
+        &self.error
+    }
+
+    /// The whole-body accelerations tracking the absolute and relative references.
+    pub fn step(
+        &mut self,
+        robot: &model::BimanualMobile,
+        q: &[f64],
+        qd: &[f64],
+        absolute: &PoseTrajectory,
+        relative: &PoseTrajectory,
+        _dt: f64,
+    ) -> Result<&[f64], KinematicStepError> {
+        if !(finite(q) && finite(qd) && reference_ok(absolute) && reference_ok(relative)) {
+            return Err(KinematicStepError::BadInput);
+        }
+        let d = model::whole_body::whole_body_kinematics_derivative(robot, &mut self.data, q, qd)?;
+        let (ya, yda, ra) = second_order_block(
+            &d.absolute_pose,
+            &d.absolute_jacobian,
+            &d.absolute_jacobian_dot,
+            qd,
+            absolute,
+            &self.params,
+            &mut self.n,
+            0,
+        );
+        let (yr, ydr, rr) = second_order_block(
+            &d.relative_pose,
+            &d.relative_jacobian,
+            &d.relative_jacobian_dot,
+            qd,
+            relative,
+            &self.params,
+            &mut self.n,
+            6,
+        );
+        for k in 0..6 {
+            self.rhs[k] = ra[k];
+            self.rhs[6 + k] = rr[k];
+        }
+        self.pinv.factor(&self.n);
+        self.pinv.solve(&self.rhs, &mut self.out);
+        let k = self.params.dissipation;
+        if k > 0.0 {
+            let speed = (yda.norm_squared() + ydr.norm_squared()).sqrt();
+            for (o, v) in self.out.iter_mut().zip(qd) {
+                *o += k * (speed - v);
+            }
+        }
+        if !finite(&self.out) {
+            return Err(KinematicStepError::Singular);
+        }
+        self.error = [ya, yr];
         Ok(&self.out)
     }
 }

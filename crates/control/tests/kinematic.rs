@@ -200,3 +200,66 @@ fn wrong_sizes_and_non_finite_inputs_are_refused() {
         .is_err()
     );
 }
+
+#[test]
+fn whole_body_second_order_brings_both_tasks_to_their_goals() {
+    use control::kinematic::WholeBodyKinematic;
+    use model::whole_body::whole_body_kinematics;
+    use model::{BimanualMobile, BimanualMobileData};
+    let robot: BimanualMobile = match common::load("bazar.toml").robot {
+        Robot::BimanualMobile(b) => b,
+        Robot::Serial(_) => panic!(),
+    };
+    let mut q: Vec<f64> = [0.0, 0.0, 0.0]
+        .iter()
+        .chain(&[0.0, 0.8726, 0.0, -2.0, 0.0, 0.0, 0.0])
+        .chain(&[0.0, 0.8726, 0.0, -2.0, 0.0, 0.0, 0.0])
+        .copied()
+        .collect();
+    let mut goal_q = q.clone();
+    for (i, v) in goal_q.iter_mut().enumerate() {
+        *v += 0.15 * ((i as f64) * 1.7).sin();
+    }
+    let mut d = BimanualMobileData::new(&robot);
+    let g = whole_body_kinematics(&robot, &mut d, &goal_q).unwrap();
+    let (abs_goal, rel_goal) = (
+        PoseTrajectory::at_rest(g.absolute_pose),
+        PoseTrajectory::at_rest(g.relative_pose),
+    );
+    let mut c = WholeBodyKinematic::new(
+        SecondOrderParams {
+            gain_p: Spd6::scaled_identity(25.0).unwrap(),
+            gain_d: Spd6::scaled_identity(10.0).unwrap(),
+            dissipation: 1.0,
+            unwinding_switch: true,
+            rank_tolerance: 1e-9,
+        },
+        &robot,
+    )
+    .unwrap();
+    let mut qd = vec![0.0; 17];
+    let dt = 1e-3;
+    let mut e0 = [0.0; 2];
+    for step in 0..5000 {
+        let qdd = c
+            .step(&robot, &q, &qd, &abs_goal, &rel_goal, dt)
+            .unwrap()
+            .to_vec();
+        let e = c.error();
+        if step == 0 {
+            e0 = [e[0].norm(), e[1].norm()];
+            assert!(e0[0] > 0.05 && e0[1] > 0.05);
+        }
+        for i in 0..17 {
+            qd[i] += dt * qdd[i];
+            q[i] += dt * qd[i];
+        }
+    }
+    let e = c.error();
+    assert!(
+        e[0].norm() < 1e-3 * e0[0] && e[1].norm() < 1e-3 * e0[1],
+        "absolute {}, relative {}",
+        e[0].norm(),
+        e[1].norm()
+    );
+}
