@@ -144,6 +144,49 @@ fn no_controller_step_allocates() {
     )
     .unwrap();
     let mut filter = control::filter::JointFilter::new(7, 0.3).unwrap();
+    let mut twist = control::admittance::AcLogTwist::new(AcLogParams {
+        inertia: m,
+        damping: b,
+        stiffness_rotation: k,
+        stiffness_translation: k,
+        unwinding_switch: true,
+    });
+    let twist_input = control::admittance::TwistAdmittanceInput {
+        desired,
+        wrench: input.wrench,
+        x_eff: desired.x,
+    };
+    let wb_params = AcLogParams {
+        inertia: m,
+        damping: b,
+        stiffness_rotation: k,
+        stiffness_translation: k,
+        unwinding_switch: true,
+    };
+    let mut wb_adm = control::admittance::WholeBodyAdmittance::new(wb_params, wb_params);
+    let wb_input = control::admittance::WholeBodyAdmittanceInput {
+        absolute: desired,
+        relative: desired,
+        external: input.wrench,
+        internal: input.wrench,
+    };
+    let bazar = match common::load("bazar.toml").robot {
+        Robot::BimanualMobile(b) => b,
+        Robot::Serial(_) => panic!(),
+    };
+    let mut wb_kin = control::kinematic::WholeBodyKinematic::new(
+        SecondOrderParams {
+            gain_p: Spd6::scaled_identity(25.0).unwrap(),
+            gain_d: Spd6::scaled_identity(10.0).unwrap(),
+            dissipation: 1.0,
+            unwinding_switch: true,
+            rank_tolerance: 1e-9,
+        },
+        &bazar,
+    )
+    .unwrap();
+    let q_wb: Vec<f64> = (0..17).map(|i| (i as f64 * 0.3).sin()).collect();
+    let qd_wb: Vec<f64> = (0..17).map(|i| (i as f64 * 0.2).cos() * 0.1).collect();
     let qref = [0.0; 7];
     let reference = JointReference {
         q: &qref,
@@ -229,6 +272,26 @@ fn no_controller_step_allocates() {
             "filter",
             Box::new(|| {
                 filter.update(&q, dt);
+            }),
+        ),
+        (
+            "aclog twist",
+            Box::new(|| {
+                twist.step(&twist_input, dt).unwrap();
+            }),
+        ),
+        (
+            "whole-body admittance",
+            Box::new(|| {
+                wb_adm.step(&wb_input, dt).unwrap();
+            }),
+        ),
+        (
+            "whole-body kinematic",
+            Box::new(|| {
+                wb_kin
+                    .step(&bazar, &q_wb, &qd_wb, &desired, &desired, dt)
+                    .unwrap();
             }),
         ),
     ];
