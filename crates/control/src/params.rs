@@ -130,6 +130,18 @@ impl<const N: usize> SpdMatrix<N> {
     }
 }
 
+impl SpdMatrix<6> {
+    /// The inverse, which exists: the matrix is symmetric positive definite.
+    #[must_use]
+    pub fn inverse(&self) -> SMatrix<f64, 6, 6> {
+        // validated positive definite: the Cholesky factorization succeeds
+        self.0
+            .cholesky()
+            .map(|c| c.inverse())
+            .unwrap_or_else(SMatrix::<f64, 6, 6>::identity)
+    }
+}
+
 impl<const N: usize> TryFrom<Vec<Vec<f64>>> for SpdMatrix<N> {
     type Error = ParamError;
     fn try_from(rows: Vec<Vec<f64>>) -> Result<Self, ParamError> {

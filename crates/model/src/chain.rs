@@ -413,6 +413,8 @@ pub struct ChainData {
     pub(crate) mass: DMatrix<f64>,
     /// dof x dof scratch (Cholesky factor, eigen-decomposition).
     pub(crate) scratch: DMatrix<f64>,
+    /// dof x dof eigenvectors of the last eigen-decomposition.
+    pub(crate) vectors: DMatrix<f64>,
     /// dof torques, or any dof-sized result.
     pub(crate) tau: DVector<f64>,
     /// dof second result (forward dynamics, singular values).
@@ -441,6 +443,7 @@ impl ChainData {
             geometric: DMatrix::zeros(6, m),
             mass: DMatrix::zeros(m, m),
             scratch: DMatrix::zeros(m, m),
+            vectors: DMatrix::zeros(m, m),
             tau: DVector::zeros(m),
             out: DVector::zeros(m),
         }

@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::chain::{ChainData, MotorInertia, SerialChain, SizeError, expand};
 use crate::kinematics::frames_at_full_q;
 use crate::linalg::{
-    NotPositiveDefinite, cholesky_in_place, cholesky_solve_in_place, symmetric_eigenvalues_in_place,
+    NotPositiveDefinite, cholesky_in_place, cholesky_solve_in_place, symmetric_eigen_in_place,
 };
 use crate::spatial::{Force, Motion, SpatialInertia};
 
@@ -279,7 +279,7 @@ pub fn mass_matrix_singular_values<'d>(
 ) -> Result<&'d DVector<f64>, SizeError> {
     mass_matrix(chain, data, q, motor)?;
     data.scratch.copy_from(&data.mass);
-    symmetric_eigenvalues_in_place(&mut data.scratch, &mut data.out);
+    symmetric_eigen_in_place(&mut data.scratch, &mut data.vectors, &mut data.out);
     Ok(&data.out)
 }
 

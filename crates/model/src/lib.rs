@@ -9,8 +9,9 @@
 //! it; none allocates.
 
 mod chain;
-mod linalg;
 mod spatial;
+
+pub mod linalg;
 
 pub mod dynamics;
 pub mod kinematics;

@@ -1,5 +1,6 @@
 //! Small dense linear algebra in place, on preallocated storage (nalgebra's dynamic
-//! decompositions return new matrices, which would allocate per call).
+//! decompositions return new matrices, which would allocate per call): Cholesky factor and
+//! solve, and the symmetric eigen-decomposition by Jacobi rotations.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -26,7 +27,7 @@ impl std::error::Error for NotPositiveDefinite {}
 
 /// Overwrites the lower triangle of the symmetric `a` with its Cholesky factor `L`
 /// (`a = L L^T`); the upper triangle is left as it was.
-pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveDefinite> {
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveDefinite> {
     let n = a.nrows();
     for j in 0..n {
         let mut d = a[(j, j)];
@@ -50,7 +51,7 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveD
 }
 
 /// Solves `L L^T x = b` in place (`b` becomes `x`), `L` the lower triangle of `l`.
-pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     let n = l.nrows();
     for i in 0..n {
         let mut s = b[i];
@@ -68,19 +69,29 @@ pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut DVector<f64>) {
     }
 }
 
-/// The eigenvalues of the symmetric `a` (destroyed) by cyclic Jacobi rotations, written to
-/// `out` in descending order. Jacobi is accurate to high relative precision for positive
-/// definite matrices, which the condition number of an ill-conditioned `M(q)` needs.
-pub(crate) fn symmetric_eigenvalues_in_place(a: &mut DMatrix<f64>, out: &mut DVector<f64>) {
+/// The eigen-decomposition of the symmetric `a` (destroyed) by cyclic Jacobi rotations:
+/// `values` descending, `vectors` the matching orthonormal eigenvectors as columns. For a
+/// symmetric positive definite matrix these are its singular values and vectors, at a third of
+/// the cost of a general SVD.
+pub fn symmetric_eigen_in_place(
+    a: &mut DMatrix<f64>,
+    vectors: &mut DMatrix<f64>,
+    values: &mut DVector<f64>,
+) {
     let n = a.nrows();
+    vectors.fill(0.0);
+    for i in 0..n {
+        vectors[(i, i)] = 1.0;
+    }
     for _sweep in 0..64 {
         let mut off = 0.0;
+        let mut diag = 0.0;
         for p in 0..n {
+            diag += a[(p, p)] * a[(p, p)];
             for q in (p + 1)..n {
                 off += a[(p, q)] * a[(p, q)];
             }
         }
-        let diag: f64 = (0..n).map(|i| a[(i, i)] * a[(i, i)]).sum();
         if off <= 1e-32 * diag || off == 0.0 {
             break;
         }
@@ -90,40 +101,63 @@ pub(crate) fn symmetric_eigenvalues_in_place(a: &mut DMatrix<f64>, out: &mut DVe
                 if apq == 0.0 {
                     continue;
                 }
-                let app = a[(p, p)];
-                let aqq = a[(q, q)];
+                let (app, aqq) = (a[(p, p)], a[(q, q)]);
                 let tau = (aqq - app) / (2.0 * apq);
                 let t = tau.signum() / (tau.abs() + (1.0 + tau * tau).sqrt());
-                let t = if tau == 0.0 { 1.0 } else { t };
                 let c = 1.0 / (1.0 + t * t).sqrt();
                 let s = t * c;
-                for k in 0..n {
-                    let akp = a[(k, p)];
-                    let akq = a[(k, q)];
-                    a[(k, p)] = c * akp - s * akq;
-                    a[(k, q)] = s * akp + c * akq;
+                // A' = J^T A J on the symmetric A: columns p and q (contiguous), mirrored into
+                // rows p and q, and the 2 x 2 block in closed form (a'_pq = 0)
+                {
+                    let data = a.as_mut_slice();
+                    let (head, tail) = data.split_at_mut(q * n);
+                    let (cp, cq) = (&mut head[p * n..(p + 1) * n], &mut tail[..n]);
+                    for k in 0..n {
+                        if k == p || k == q {
+                            continue;
+                        }
+                        let (akp, akq) = (cp[k], cq[k]);
+                        cp[k] = c * akp - s * akq;
+                        cq[k] = s * akp + c * akq;
+                    }
                 }
                 for k in 0..n {
-                    let apk = a[(p, k)];
-                    let aqk = a[(q, k)];
-                    a[(p, k)] = c * apk - s * aqk;
-                    a[(q, k)] = s * apk + c * aqk;
+                    if k == p || k == q {
+                        continue;
+                    }
+                    a[(p, k)] = a[(k, p)];
+                    a[(q, k)] = a[(k, q)];
+                }
+                a[(p, p)] = c * c * app - 2.0 * c * s * apq + s * s * aqq;
+                a[(q, q)] = s * s * app + 2.0 * c * s * apq + c * c * aqq;
+                a[(p, q)] = 0.0;
+                a[(q, p)] = 0.0;
+                let v = vectors.as_mut_slice();
+                let (head, tail) = v.split_at_mut(q * n);
+                let (vp, vq) = (&mut head[p * n..(p + 1) * n], &mut tail[..n]);
+                for (x, y) in vp.iter_mut().zip(vq.iter_mut()) {
+                    let (a0, b0) = (*x, *y);
+                    *x = c * a0 - s * b0;
+                    *y = s * a0 + c * b0;
                 }
             }
         }
     }
     for i in 0..n {
-        out[i] = a[(i, i)];
+        values[i] = a[(i, i)];
     }
-    // insertion sort, descending (n is small)
-    for i in 1..n {
-        let v = out[i];
-        let mut j = i;
-        while j > 0 && out[j - 1] < v {
-            out[j] = out[j - 1];
-            j -= 1;
+    // selection sort, descending, moving the eigenvector columns along
+    for i in 0..n {
+        let mut best = i;
+        for j in (i + 1)..n {
+            if values[j] > values[best] {
+                best = j;
+            }
         }
-        out[j] = v;
+        if best != i {
+            values.swap_rows(i, best);
+            vectors.swap_columns(i, best);
+        }
     }
 }
 
@@ -148,7 +182,8 @@ mod tests {
         assert!((&b * &x - &rhs).amax() < 1e-14);
         let mut a = b.clone();
         let mut ev = DVector::zeros(4);
-        symmetric_eigenvalues_in_place(&mut a, &mut ev);
+        let mut vectors = DMatrix::zeros(4, 4);
+        symmetric_eigen_in_place(&mut a, &mut vectors, &mut ev);
         let mut reference: Vec<f64> = b.symmetric_eigenvalues().iter().copied().collect();
         reference.sort_by(|x, y| y.total_cmp(x));
         for (e, r) in ev.iter().zip(&reference) {

@@ -9,8 +9,7 @@ use dq::{Mat3, Mat6, PureDualQuat, UnitDualQuat, Vec6};
 use serde::{Deserialize, Serialize};
 
 use super::{
-    AdmittanceInput, AdmittanceStepError, PoseTrajectory, compliant_pose, input_ok, integrate_zeta,
-    vec6_finite, wrench_in_compliant_frame,
+    AdmittanceInput, AdmittanceStepError, PoseTrajectory, advance_zeta, control_step, step_args_ok,
 };
 use crate::params::{Spd3, Spd6};
 
@@ -95,13 +94,7 @@ impl AcLog {
     /// A controller at rest with `x_c = x_d`.
     #[must_use]
     pub fn new(params: AcLogParams) -> AcLog {
-        // M_d is symmetric positive definite (validated), so the inverse exists.
-        let inertia_inv = params
-            .inertia
-            .matrix()
-            .cholesky()
-            .map(|c| c.inverse())
-            .unwrap_or_else(Mat6::identity);
+        let inertia_inv = params.inertia.inverse();
         AcLog {
             params,
             inertia_inv,
@@ -184,25 +177,9 @@ impl AcLog {
         wrench_c: &PureDualQuat,
         dt: f64,
     ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        if !(dt.is_finite() && dt > 0.0 && wrench_c.is_finite()) {
-            return Err(AdmittanceStepError::BadInput);
-        }
+        step_args_ok(wrench_c, dt)?;
         let zeta_dot = self.acceleration(wrench_c);
-        if !vec6_finite(&zeta_dot) {
-            return Err(AdmittanceStepError::Singular);
-        }
-        let (x_new, zeta_new, disp) = integrate_zeta(&self.x_cd, &self.zeta, &zeta_dot, dt);
-        let traj = disp.trajectory();
-        if !(x_new.is_finite()
-            && vec6_finite(&zeta_new)
-            && traj.dx.is_finite()
-            && traj.ddx.is_finite())
-        {
-            return Err(AdmittanceStepError::Singular);
-        }
-        self.x_cd = x_new;
-        self.zeta = zeta_new;
-        Ok(traj)
+        advance_zeta(&mut self.x_cd, &mut self.zeta, &zeta_dot, dt)
     }
 
     /// One control step: the measured wrench moved to the compliant frame, the admittance
@@ -212,12 +189,7 @@ impl AcLog {
         input: &AdmittanceInput,
         dt: f64,
     ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        if !input_ok(input, dt) {
-            return Err(AdmittanceStepError::BadInput);
-        }
-        let r_c = (input.desired.x * self.x_cd.inverse()).rotation();
-        let wrench_c = wrench_in_compliant_frame(&r_c, &input.r_eff, &input.wrench);
-        let disp = self.step_displacement(&wrench_c, dt)?;
-        Ok(compliant_pose(&input.desired, &disp))
+        let x_cd = self.x_cd;
+        control_step(input, dt, &x_cd, |w| self.step_displacement(w, dt))
     }
 }

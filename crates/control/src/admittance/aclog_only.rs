@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::aclog::flip;
 use super::{
-    AdmittanceInput, AdmittanceStepError, Displacement, PoseTrajectory, compliant_pose, input_ok,
-    vec6_finite, wrench_in_compliant_frame,
+    AdmittanceInput, AdmittanceStepError, Displacement, PoseTrajectory, control_step, step_args_ok,
+    vec6_finite,
 };
 use crate::params::Spd6;
 
@@ -39,13 +39,7 @@ impl AcLogOnly {
     /// A controller at rest with `x_c = x_d`.
     #[must_use]
     pub fn new(params: AcLogOnlyParams) -> AcLogOnly {
-        // M_d is validated symmetric positive definite: the factorization exists.
-        let inertia_inv = params
-            .inertia
-            .matrix()
-            .cholesky()
-            .map(|c| c.inverse())
-            .unwrap_or_else(Mat6::identity);
+        let inertia_inv = params.inertia.inverse();
         AcLogOnly {
             params,
             inertia_inv,
@@ -114,9 +108,7 @@ impl AcLogOnly {
         wrench_c: &PureDualQuat,
         dt: f64,
     ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        if !(dt.is_finite() && dt > 0.0 && wrench_c.is_finite()) {
-            return Err(AdmittanceStepError::BadInput);
-        }
+        step_args_ok(wrench_c, dt)?;
         let y_ddot = self.acceleration(wrench_c);
         let y_dot = self.y_dot + y_ddot * dt;
         let y = self.y + y_dot * dt;
@@ -142,12 +134,7 @@ impl AcLogOnly {
         input: &AdmittanceInput,
         dt: f64,
     ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        if !input_ok(input, dt) {
-            return Err(AdmittanceStepError::BadInput);
-        }
-        let r_c = (input.desired.x * self.displacement().inverse()).rotation();
-        let wrench_c = wrench_in_compliant_frame(&r_c, &input.r_eff, &input.wrench);
-        let disp = self.step_displacement(&wrench_c, dt)?;
-        Ok(compliant_pose(&input.desired, &disp))
+        let x_cd = self.displacement();
+        control_step(input, dt, &x_cd, |w| self.step_displacement(w, dt))
     }
 }

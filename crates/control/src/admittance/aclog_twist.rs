@@ -8,7 +8,9 @@ use dq::unwinding::switched_argument;
 use dq::{Mat6, PureDualQuat, UnitDualQuat, Vec6, adjoint};
 
 use super::aclog::{AcLogParams, aclog_stiffness_wrench, flip};
-use super::{AdmittanceStepError, PoseTrajectory, compliant_pose, integrate_zeta, vec6_finite};
+use super::{
+    AdmittanceStepError, PoseTrajectory, compliant_pose, integrate_zeta, step_args_ok, vec6_finite,
+};
 use dq::matrices::skew;
 
 /// What the twist-based ACLog reads each step: it needs the end-effector's whole pose, for the
@@ -116,9 +118,7 @@ impl AcLogTwist {
         wrench_c: &PureDualQuat,
         dt: f64,
     ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        if !(dt.is_finite() && dt > 0.0 && wrench_c.is_finite()) {
-            return Err(AdmittanceStepError::BadInput);
-        }
+        step_args_ok(wrench_c, dt)?;
         let xi_dot = self.acceleration(wrench_c);
         if !vec6_finite(&xi_dot) {
             return Err(AdmittanceStepError::Singular);

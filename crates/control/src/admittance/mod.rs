@@ -187,6 +187,54 @@ pub(crate) fn integrate_zeta(
     )
 }
 
+/// Advances `(x_cd, zeta)` by [`integrate_zeta`] with the law's `dzeta`; the state changes only
+/// if every result is finite. Returns the displacement trajectory.
+pub(crate) fn advance_zeta(
+    x_cd: &mut UnitDualQuat,
+    zeta: &mut Vec6,
+    zeta_dot: &Vec6,
+    dt: f64,
+) -> Result<PoseTrajectory, AdmittanceStepError> {
+    if !vec6_finite(zeta_dot) {
+        return Err(AdmittanceStepError::Singular);
+    }
+    let (x_new, zeta_new, disp) = integrate_zeta(x_cd, zeta, zeta_dot, dt);
+    let traj = disp.trajectory();
+    if !(x_new.is_finite() && vec6_finite(&zeta_new) && traj.dx.is_finite() && traj.ddx.is_finite())
+    {
+        return Err(AdmittanceStepError::Singular);
+    }
+    *x_cd = x_new;
+    *zeta = zeta_new;
+    Ok(traj)
+}
+
+/// `dt` and the wrench of a displacement step are usable.
+pub(crate) fn step_args_ok(wrench_c: &PureDualQuat, dt: f64) -> Result<(), AdmittanceStepError> {
+    if dt.is_finite() && dt > 0.0 && wrench_c.is_finite() {
+        Ok(())
+    } else {
+        Err(AdmittanceStepError::BadInput)
+    }
+}
+
+/// The control step every single-arm law shares: the measured wrench to the compliant frame
+/// (`x_c = x_d x_cd^*`), the law's displacement step, then (4.3)-(4.5).
+pub(crate) fn control_step(
+    input: &AdmittanceInput,
+    dt: f64,
+    x_cd: &UnitDualQuat,
+    step_displacement: impl FnOnce(&PureDualQuat) -> Result<PoseTrajectory, AdmittanceStepError>,
+) -> Result<PoseTrajectory, AdmittanceStepError> {
+    if !input_ok(input, dt) {
+        return Err(AdmittanceStepError::BadInput);
+    }
+    let r_c = (input.desired.x * x_cd.inverse()).rotation();
+    let wrench_c = wrench_in_compliant_frame(&r_c, &input.r_eff, &input.wrench);
+    let disp = step_displacement(&wrench_c)?;
+    Ok(compliant_pose(&input.desired, &disp))
+}
+
 pub(crate) fn input_ok(input: &AdmittanceInput, dt: f64) -> bool {
     dt.is_finite()
         && dt > 0.0
