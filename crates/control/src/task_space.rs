@@ -84,6 +84,34 @@ fn mapped(
     pinv.solve(&jv, out);
 }
 
+fn inputs_ok(
+    q: &[f64],
+    qd: &[f64],
+    reference: &PoseTrajectory,
+    dt: f64,
+) -> Result<(), DynamicStepError> {
+    if q.iter().chain(qd).all(|v| v.is_finite())
+        && reference.x.is_finite()
+        && reference.dx.is_finite()
+        && reference.ddx.is_finite()
+        && dt.is_finite()
+        && dt > 0.0
+    {
+        Ok(())
+    } else {
+        Err(DynamicStepError::BadInput)
+    }
+}
+
+/// `int vec8 x_e` advanced by `dt`, each coefficient clamped (anti-windup).
+fn advanced_integral(integral: &[f64; 8], x_e: &[f64; 8], limits: &[f64; 8], dt: f64) -> [f64; 8] {
+    let mut out = *integral;
+    for r in 0..8 {
+        out[r] = (out[r] + dt * x_e[r]).clamp(-limits[r], limits[r]);
+    }
+    out
+}
+
 impl TaskSpaceController {
     /// The controller for `chain`.
     pub fn new(law: TaskLaw, gains: TaskGains, chain: &SerialChain) -> Result<Self, ParamError> {
@@ -111,15 +139,7 @@ impl TaskSpaceController {
         dt: f64,
     ) -> Result<&[f64], DynamicStepError> {
         let n = chain.dof();
-        if !(q.iter().chain(qd).all(|v| v.is_finite())
-            && reference.x.is_finite()
-            && reference.dx.is_finite()
-            && reference.ddx.is_finite()
-            && dt.is_finite()
-            && dt > 0.0)
-        {
-            return Err(DynamicStepError::BadInput);
-        }
+        inputs_ok(q, qd, reference, dt)?;
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
         let x = self.data.end_effector().vec8();
@@ -143,11 +163,7 @@ impl TaskSpaceController {
                 TaskLaw::Tpid => ddxd[r],
             };
         }
-        let mut integral = self.integral;
-        for r in 0..8 {
-            let lim = self.gains.integral_limits[r];
-            integral[r] = (integral[r] + dt * x_e[r]).clamp(-lim, lim);
-        }
+        let integral = advanced_integral(&self.integral, &x_e, &self.gains.integral_limits, dt);
         self.pinv.factor(j);
         // J^+ a_x = J^+ feed - (J^+ J)(K_Dq J^+ dx_e + K_Pq J^+ x_e + K_Iq J^+ int x_e), (5.3)
         self.pinv.solve(&feed, &mut self.tau);
@@ -240,15 +256,7 @@ impl TaskAdaptive {
         dt: f64,
     ) -> Result<&[f64], DynamicStepError> {
         let n = chain.dof();
-        if !(q.iter().chain(qd).all(|v| v.is_finite())
-            && reference.x.is_finite()
-            && reference.dx.is_finite()
-            && reference.ddx.is_finite()
-            && dt.is_finite()
-            && dt > 0.0)
-        {
-            return Err(DynamicStepError::BadInput);
-        }
+        inputs_ok(q, qd, reference, dt)?;
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
         let x = self.data.end_effector().vec8();
@@ -264,11 +272,7 @@ impl TaskAdaptive {
             dx_e[r] = v - dxd[r];
             dx_r[r] = dxd[r] - self.alpha * x_e[r];
         }
-        let mut integral = self.integral;
-        for r in 0..8 {
-            let lim = self.gains.integral_limits[r];
-            integral[r] = (integral[r] + dt * x_e[r]).clamp(-lim, lim);
-        }
+        let integral = advanced_integral(&self.integral, &x_e, &self.gains.integral_limits, dt);
         self.pinv.factor(j);
         // qd_r = J^+ dx_r, qdd_r = J^+ (ddx_r - dJ qd_r)
         self.pinv.solve(&dx_r, &mut self.work);
