@@ -22,8 +22,9 @@ own tomllib, builds from them
   frame: M(q) (crba, with and without the motor inertias as `armature`), g(q), C(q, qd) qd
   (nonLinearEffects - g), the Coriolis matrix C(q, qd), and inverse dynamics (rnea).
 
-Before writing, it checks that the two libraries agree on every frame: Pinocchio's operational
-end-effector frame against dqrobotics' fkm, to 1e-12, at every configuration. It writes
+Before writing, it checks that the two libraries agree on every frame, to 1e-12, at every
+configuration: each link's DH frame (Pinocchio's joint placement times the link's fixed DH part
+against dqrobotics' fkm(q, i)) and the end-effector (Pinocchio's operational frame). It writes
 crates/model/tests/fixtures/model_reference.json.
 
 Configurations: 50 random ones per description (uniform within the joint limits, widened by 10%
@@ -184,6 +185,18 @@ def rot_z(a):
     return DQ([math.cos(a / 2), 0, 0, math.sin(a / 2)])
 
 
+def dh_posts(arm):
+    """The fixed transform from each joint's rotated frame to its link's DH frame."""
+    out = []
+    for i in range(len(arm["d"])):
+        d, a, al = arm["d"][i], arm["a"][i], arm["alpha"][i]
+        if arm["convention"] == "standard":
+            out.append(trans(0, 0, d) * trans(a, 0, 0) * rot_x(al))
+        else:
+            out.append(trans(0, 0, d))
+    return out
+
+
 def pin_arm(arm, with_motor):
     """Joint i turns about its own z; its placement in the previous joint's frame is the fixed
     part of the DH transform (and the joint offset); link i's inertia is placed at its DH frame."""
@@ -247,6 +260,8 @@ def dynamics(arm, q, qd, qdd, v):
             out["coriolis_v"] = mat(C @ v)
             pin.framesForwardKinematics(model, data, q)
             out["_pin_effector"] = se3_to_vec8(data.oMf[model.getFrameId("effector")])
+            out["_pin_frames"] = [se3_to_vec8(data.oMi[i + 1] * dq_to_se3(post))
+                                  for i, post in enumerate(dh_posts(arm))]
     return out
 
 
@@ -278,6 +293,13 @@ def arm_sample(arm, q, qd, qdd, v, locked=None):
     err = same_pose(dyn.pop("_pin_effector"), dqr.vec8(x))
     if err > 1e-12:
         raise SystemExit(f"Pinocchio and dqrobotics disagree on the end-effector by {err:e}")
+    # the DH frame of every link but the last (whose fkm includes the effector), both libraries
+    frames = [v8(robot.fkm(qf, i)) for i in range(n - 1)]
+    pin_frames = dyn.pop("_pin_frames")
+    for i, f in enumerate(frames):
+        e = same_pose(pin_frames[i], f)
+        if e > 1e-12:
+            raise SystemExit(f"Pinocchio and dqrobotics disagree on the frame of link {i + 1} by {e:e}")
     idx = np.ix_(free, free)
     s = {
         "q": list(map(float, q)),
@@ -287,6 +309,7 @@ def arm_sample(arm, q, qd, qdd, v, locked=None):
         "pose": v8(x),
         "pose_jacobian": mat(J),
         "pose_jacobian_derivative": mat(Jd),
+        "frames": frames,
     }
     for key, val in dyn.items():
         a = np.asarray(val)

@@ -64,6 +64,11 @@ fn check_arm_sample(chain: &SerialChain, s: &Value, what: &str) -> (f64, f64) {
     let mut dy: f64 = 0.0;
     let x = *forward_kinematics(&chain, &mut data, &q).unwrap();
     kin = kin.max(vector_err(x.vec8().as_slice(), &vecf(&s["pose"])));
+    // the DH frame of every link but the last (dqrobotics' fkm(q, i))
+    for (i, f) in s["frames"].as_array().unwrap().iter().enumerate() {
+        let frame = model::kinematics::dh_frame(&chain, &data, i).unwrap();
+        kin = kin.max(vector_err(frame.vec8().as_slice(), &vecf(f)));
+    }
     let (j, jd) = pose_jacobian_derivative(&chain, &mut data, &q, &qd).unwrap();
     kin = kin.max(matrix_err(j, &rows(&s["pose_jacobian"])));
     kin = kin.max(matrix_err(jd, &rows(&s["pose_jacobian_derivative"])));
