@@ -5,10 +5,15 @@
 //! J^T w_ext` (3.53) with viscous friction and an external wrench at the end-effector, integrated
 //! at a fixed step by the semi-implicit Euler of (5.1) or by RK4; and the position-actuated arm,
 //! the LWR4+ under FRI joint-position command, tracking commanded positions within its speed
-//! limits behind a first-order servo lag.
+//! limits behind a first-order servo lag; contact environments (a carried mass, a wall, a
+//! scripted push, their sum); the wrist F/T sensor (tool weight, bias, noise, quantization).
 
 pub mod arm;
+pub mod environment;
+pub mod sensor;
 
 pub use arm::{
     Integrator, PositionArm, PositionArmParams, SimStepError, TorqueArm, TorqueArmParams,
 };
+pub use environment::Environment;
+pub use sensor::{FtSensor, FtSensorParams, Rng};
