@@ -9,11 +9,13 @@
 //! scripted push, their sum); the wrist F/T sensor (tool weight, bias, noise, quantization).
 
 pub mod arm;
+pub mod bazar;
 pub mod environment;
 pub mod sensor;
 
 pub use arm::{
     Integrator, PositionArm, PositionArmParams, SimStepError, TorqueArm, TorqueArmParams,
 };
+pub use bazar::Bazar;
 pub use environment::Environment;
 pub use sensor::{FtSensor, FtSensorParams, Rng};

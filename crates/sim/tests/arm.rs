@@ -184,3 +184,31 @@ fn the_position_servo_respects_the_speed_limits() {
     assert!(arm.q().iter().all(|q| (q - 1.0).abs() < 1e-9));
     assert!(arm.step(&[f64::NAN; 7], 1e-3).is_err());
 }
+
+#[test]
+fn bazar_base_moves_in_its_own_frame_within_its_limits() {
+    let robot = match common::load("bazar.toml").robot {
+        Robot::BimanualMobile(b) => b,
+        Robot::Serial(_) => panic!(),
+    };
+    let mut q0 = vec![0.0; 17];
+    q0[2] = core::f64::consts::FRAC_PI_2; // facing +y
+    let mut b = sim::Bazar::new(&robot, PositionArmParams { lag: 0.0 }, &q0).unwrap();
+    let arms = [0.0; 7];
+    for _ in 0..1000 {
+        // forward at 5 m/s, far above the 0.9 m/s limit
+        b.step(&[5.0, 0.0, 0.0], &arms, &arms, 1e-3).unwrap();
+    }
+    let q = b.q();
+    assert!(
+        (q[1] - 0.9).abs() < 1e-9 && q[0].abs() < 1e-9,
+        "moved 0.9 m along +y: {:?}",
+        &q[..3]
+    );
+    assert_eq!(b.base_velocity(), [0.9, 0.0, 0.0]);
+    assert!(
+        b.step(&[0.0; 3], &[0.0; 6], &arms, 1e-3).is_err(),
+        "a wrong arm command is refused"
+    );
+    assert!((b.q()[1] - 0.9).abs() < 1e-9, "and nothing moved");
+}
