@@ -131,6 +131,88 @@ fn bench(c: &mut Criterion) {
                 .unwrap();
         })
     });
+    use control::dynamic::{Idfl, PidGravity};
+    use control::task_space::{TaskAdaptive, TaskGains, TaskLaw, TaskSpaceController};
+    let jg = JointGains::uniform(7, 100.0, 20.0, 50.0, 1.0);
+    let mut idfl = Idfl::new(jg.clone(), &chain).unwrap();
+    c.bench_function("idfl_step", |bn| {
+        bn.iter(|| {
+            idfl.step(&chain, black_box(&q), black_box(&qd), &reference, 2e-3)
+                .unwrap();
+        })
+    });
+    let mut pid = PidGravity::new(jg.clone(), &chain).unwrap();
+    c.bench_function("pid_gravity_step", |bn| {
+        bn.iter(|| {
+            pid.step(&chain, black_box(&q), black_box(&qd), &reference, 2e-3)
+                .unwrap();
+        })
+    });
+    let mut acm = Adaptive::new(
+        AdaptiveParams {
+            gains: jg.clone(),
+            alpha: 1.5,
+            rates: vec![0.15; 7],
+            initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+            kind: AdaptiveKind::Acm { beta: 0.015 },
+        },
+        &chain,
+    )
+    .unwrap();
+    c.bench_function("acm_step", |bn| {
+        bn.iter(|| {
+            acm.step(&chain, black_box(&q), black_box(&qd), &reference, 2e-3)
+                .unwrap();
+        })
+    });
+    let tg = TaskGains {
+        joint: JointGains::uniform(7, 25.0, 10.0, 10.0, 1.0),
+        integral_limits: [1.0, 1.0, 1.0, 1.0, 0.06, 0.06, 0.06, 0.06],
+    };
+    for (name, law) in [("tidfl_step", TaskLaw::Tidfl), ("tpid_step", TaskLaw::Tpid)] {
+        let mut t = TaskSpaceController::new(law, tg.clone(), &chain).unwrap();
+        c.bench_function(name, |bn| {
+            bn.iter(|| {
+                t.step(&chain, black_box(&q), black_box(&qd), &goal, 5e-3)
+                    .unwrap();
+            })
+        });
+    }
+    let mut tac = TaskAdaptive::new(
+        tg,
+        AdaptiveParams {
+            gains: jg,
+            alpha: 0.5,
+            rates: vec![0.1; 7],
+            initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+            kind: AdaptiveKind::Acd {
+                return_rate: vec![10.0; 7],
+            },
+        },
+        &chain,
+    )
+    .unwrap();
+    c.bench_function("tac_step", |bn| {
+        bn.iter(|| {
+            tac.step(&chain, black_box(&q), black_box(&qd), &goal, 5e-3)
+                .unwrap();
+        })
+    });
+    let mut twist = control::admittance::AcLogTwist::new(AcLogParams {
+        inertia: m,
+        damping: b,
+        stiffness_rotation: k3,
+        stiffness_translation: k3,
+        unwinding_switch: true,
+    });
+    let twist_input = control::admittance::TwistAdmittanceInput {
+        desired,
+        wrench: input.wrench,
+        x_eff: desired.x,
+    };
+    c.bench_function("aclog_twist_step", |bn| {
+        bn.iter(|| twist.step(black_box(&twist_input), 1e-3).unwrap())
+    });
     let _ = Vec6::zeros();
 }
 

@@ -420,7 +420,8 @@ impl Adaptive {
         &self.values
     }
 
-    /// ACD: `D = U diag(a_hat) U^T` of the last step.
+    /// ACD: `D = U diag(a_hat) U^T` of the last step (allocates: for analysis, not for the
+    /// control cycle).
     #[must_use]
     pub fn added_matrix(&self) -> DMatrix<f64> {
         let mut d = DMatrix::zeros(self.estimates.len(), self.estimates.len());
