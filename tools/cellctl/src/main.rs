@@ -5,8 +5,10 @@
 //! that attach to a running cell come with the cell (issues 7 and 10).
 
 mod admittance_cmd;
+mod experiment_cmd;
 mod fs_source;
 mod model_cmd;
+mod plot;
 
 use std::process::ExitCode;
 
@@ -27,6 +29,9 @@ enum Command {
     /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
     /// object.
     Admittance(admittance_cmd::AdmittanceArgs),
+    /// Reproduce rows of the thesis's results table in simulation (E1, E7, E9 so far): CSV,
+    /// PNG plots and a summary per experiment.
+    Experiment(experiment_cmd::ExperimentArgs),
 }
 
 /// A failure the user can act on, and the exit status it gets.
@@ -72,6 +77,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Model(args) => model_cmd::run(&args),
         Command::Admittance(args) => admittance_cmd::run(&args),
+        Command::Experiment(args) => experiment_cmd::run(&args),
     }
 }
 

@@ -1,0 +1,386 @@
+//! `cellctl experiment ID... [--out DIR]`: reproduces rows of the thesis's results table
+//! (`../shared/thesis/GUIDE.md`) in simulation, writing per experiment a CSV time series, PNG
+//! plots and a `summary.json`, and printing progress to standard error.
+//!
+//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E7 (unwinding), E9 (the
+//! norms of K_Log and K_Im). The others come with issue 5.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use control::admittance::free_body::FreeBodyLaw;
+use control::admittance::{AcLog, AcLogParams};
+use control::{Spd3, Spd6};
+use dq::differential::w_inv_transpose_mul;
+use dq::{DualQuat, Mat3, PureDualQuat, Quat, UnitDualQuat, UnitQuat, Vec3, Vec6};
+use model::dynamics::{mass_matrix, mass_matrix_condition_number};
+use model::{ChainData, MotorInertia, Robot, SerialChain};
+use nalgebra::Unit;
+use serde_json::{Value, json};
+use sim::{Integrator, SimStepError, TorqueArm, TorqueArmParams};
+
+use crate::CliError;
+use crate::fs_source::FsSource;
+use crate::plot::{Series, line_plot};
+
+/// Arguments of `cellctl experiment`.
+#[derive(Args)]
+pub struct ExperimentArgs {
+    /// Experiments to run: E1, E7, E9, or `all`.
+    #[arg(required = true, value_name = "ID")]
+    ids: Vec<String>,
+    /// Where to write the results (one folder per experiment).
+    #[arg(long, default_value = "out/experiments", value_name = "DIR")]
+    out: PathBuf,
+    /// The robot descriptions' folder.
+    #[arg(long, default_value = "config/robots", value_name = "DIR")]
+    robots: PathBuf,
+}
+
+const IMPLEMENTED: [&str; 3] = ["E1", "E7", "E9"];
+
+fn io(path: &Path, e: std::io::Error) -> CliError {
+    CliError::Output(format!("{}: {e}", path.display()))
+}
+
+fn write(path: &Path, text: &str) -> Result<(), CliError> {
+    std::fs::write(path, text).map_err(|e| io(path, e))
+}
+
+fn load_chain(robots: &Path, name: &str) -> Result<SerialChain, CliError> {
+    let file = robots.join(name);
+    let desc = model::description::load(&mut FsSource, &file.to_string_lossy())
+        .map_err(|e| CliError::Input(e.to_string()))?;
+    match desc.robot {
+        Robot::Serial(c) => Ok(c),
+        Robot::BimanualMobile(_) => Err(CliError::Input(format!(
+            "{}: not a serial arm",
+            file.display()
+        ))),
+    }
+}
+
+/// E1 (5.1): the LBR4+ under zero torque with friction 0.01 qd, T = 25 ms, from q0, with 7, 5
+/// and 3 free joints.
+fn e1(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
+    let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
+    let q0 = [0.3207, -2.2062, 0.3014, 0.0, 0.0, 0.0, 0.0];
+    let variants = [
+        ("7 links", lbr.clone()),
+        (
+            "5 links",
+            lbr.with_locked(&[(5, 0.0), (6, 0.0)])
+                .map_err(|e| CliError::Input(e.to_string()))?,
+        ),
+        (
+            "3 links",
+            lbr.with_locked(&[(3, 0.0), (4, 0.0), (5, 0.0), (6, 0.0)])
+                .map_err(|e| CliError::Input(e.to_string()))?,
+        ),
+    ];
+    let dt = 0.025;
+    let steps = (25.0 / dt) as usize;
+    let mut csv = String::from("variant,t,max_abs_qd,cond_m\n");
+    let mut speed_series = Vec::new();
+    let mut cond_series = Vec::new();
+    let mut summary = serde_json::Map::new();
+    for (name, chain) in &variants {
+        let n = chain.dof();
+        let mut arm = TorqueArm::new(
+            chain,
+            TorqueArmParams {
+                motor_inertia: MotorInertia::Exclude,
+                friction: vec![0.01; n],
+                integrator: Integrator::SemiImplicitEuler,
+            },
+            &q0[..n],
+        )
+        .map_err(|e| CliError::Input(e.to_string()))?;
+        let mut data = ChainData::new(chain);
+        let zeros = vec![0.0; n];
+        let (mut speeds, mut conds) = (Vec::new(), Vec::new());
+        let mut blow_up = None;
+        let mut max_cond: f64 = 0.0;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let cond =
+                mass_matrix_condition_number(chain, &mut data, arm.q(), MotorInertia::Exclude)
+                    .unwrap_or(f64::NAN);
+            let speed = arm.qd().iter().map(|v| v.abs()).fold(0.0, f64::max);
+            if cond.is_finite() {
+                max_cond = max_cond.max(cond);
+            }
+            // plotted up to 1e4 rad/s: beyond, the arm has blown up and the scale would hide the rest
+            speeds.push((t, speed.min(1e4)));
+            conds.push((t, cond));
+            let _ = writeln!(csv, "{name},{t},{speed},{cond}");
+            if blow_up.is_none() && speed > 100.0 {
+                blow_up = Some(t);
+            }
+            match arm.step(chain, &zeros, &PureDualQuat::ZERO, dt) {
+                Ok(()) => {}
+                Err(SimStepError::Diverged) => {
+                    blow_up.get_or_insert(t);
+                    break;
+                }
+                Err(e) => return Err(CliError::Input(e.to_string())),
+            }
+        }
+        let m = mass_matrix(chain, &mut data, &q0[..n], MotorInertia::Exclude)
+            .map_err(|e| CliError::Input(e.to_string()))?
+            .clone();
+        let inv_frobenius = m.try_inverse().map(|i| i.norm()).unwrap_or(f64::NAN);
+        summary.insert(
+            (*name).to_string(),
+            json!({
+                "blow_up_time_s": blow_up,
+                "max_cond_m": max_cond,
+                "cond_m_at_q0": conds.first().map(|c| c.1),
+                "inverse_mass_matrix_frobenius_at_q0": inv_frobenius,
+            }),
+        );
+        speed_series.push((name.to_string(), speeds));
+        cond_series.push((name.to_string(), conds));
+    }
+    write(&dir.join("e1.csv"), &csv)?;
+    let s: Vec<Series> = speed_series
+        .iter()
+        .map(|(l, p)| Series {
+            label: l,
+            points: p.clone(),
+        })
+        .collect();
+    line_plot(
+        &dir.join("e1_joint_speed.png"),
+        "E1: LBR4+ under zero torque (speeds clipped at 1e4 rad/s)",
+        "time (s)",
+        "max |joint velocity| (rad/s)",
+        &s,
+        true,
+    )?;
+    let s: Vec<Series> = cond_series
+        .iter()
+        .map(|(l, p)| Series {
+            label: l,
+            points: p.clone(),
+        })
+        .collect();
+    line_plot(
+        &dir.join("e1_condition_number.png"),
+        "E1: condition number of M(q)",
+        "time (s)",
+        "cond(M)",
+        &s,
+        true,
+    )?;
+    Ok(json!({
+        "thesis": "cond(M) up to ~15e3; |M(q0)^-1|_F = 3.8901e3; joint velocities blow up after ~5 s; fewer links are better conditioned",
+        "measured": summary,
+    }))
+}
+
+fn rot_z_half(half: f64) -> UnitDualQuat {
+    UnitDualQuat::from_rotation(&UnitQuat::new_unchecked(Quat::new(
+        half.cos(),
+        0.0,
+        0.0,
+        half.sin(),
+    )))
+}
+
+/// E7 (5.5.1): ACLog on a free-flying body with and without the unwinding switch (4.24).
+fn e7(dir: &Path) -> Result<Value, CliError> {
+    let bad = |e: control::ParamError| CliError::Input(e.to_string());
+    let (m, b) = (
+        Spd6::scaled_identity(1.5).map_err(bad)?,
+        Spd6::scaled_identity(300.0).map_err(bad)?,
+    );
+    let k = Spd3::scaled_identity(80.0).map_err(bad)?;
+    let params = |switch| AcLogParams {
+        inertia: m,
+        damping: b,
+        stiffness_rotation: k,
+        stiffness_translation: k,
+        unwinding_switch: switch,
+    };
+    let cases = [
+        (
+            "rotation, switched",
+            rot_z_half(core::f64::consts::PI + 0.1),
+            true,
+        ),
+        (
+            "rotation, unswitched",
+            rot_z_half(core::f64::consts::PI + 0.1),
+            false,
+        ),
+        (
+            "translation, switched",
+            UnitDualQuat::new_unchecked(DualQuat::new(
+                Quat::from_real(-1.0),
+                Quat::new(0.0, -0.15, 0.0, 0.0),
+            )),
+            true,
+        ),
+        (
+            "translation, unswitched",
+            UnitDualQuat::new_unchecked(DualQuat::new(
+                Quat::from_real(-1.0),
+                Quat::new(0.0, -0.15, 0.0, 0.0),
+            )),
+            false,
+        ),
+    ];
+    let dt = 1e-3;
+    let mut csv = String::from("case,t,rotation_travelled,distance\n");
+    let mut series = Vec::new();
+    let mut summary = serde_json::Map::new();
+    for (name, x0, switch) in cases {
+        let mut law = FreeBodyLaw::AcLog(AcLog::new(params(switch)));
+        law.reset(x0, Vec6::zeros());
+        let mut travelled = 0.0;
+        let mut pts = Vec::new();
+        for k in 0..30_000 {
+            law.step(&PureDualQuat::ZERO, dt)
+                .map_err(|e| CliError::Input(e.to_string()))?;
+            let s = law.sample((k + 1) as f64 * dt);
+            travelled += s.zeta.fixed_rows::<3>(0).norm() * dt;
+            let dist = s.x_cd.translation().norm();
+            if k % 50 == 0 {
+                pts.push((s.t, travelled));
+                let _ = writeln!(csv, "{name},{},{travelled},{dist}", s.t);
+            }
+        }
+        summary.insert(
+            name.to_string(),
+            json!({"rotation_travelled_rad": travelled}),
+        );
+        series.push((name.to_string(), pts));
+    }
+    write(&dir.join("e7.csv"), &csv)?;
+    let s: Vec<Series> = series
+        .iter()
+        .map(|(l, p)| Series {
+            label: l,
+            points: p.clone(),
+        })
+        .collect();
+    line_plot(
+        &dir.join("e7_rotation_travelled.png"),
+        "E7: rotation travelled by ACLog",
+        "time (s)",
+        "rotation travelled (rad)",
+        &s,
+        false,
+    )?;
+    Ok(json!({
+        "thesis": "without the switch: a rotation of almost 2 pi, and 2 pi for the pure translation case; with it: the short way, and a pure translation",
+        "measured": summary,
+    }))
+}
+
+/// E9 (5.5.4.8): `K_Log = |4 W^-T(r) K_phi n|` and `K_Im = |2 E'^T(r) K_phi n|` over the angle.
+fn e9(dir: &Path) -> Result<Value, CliError> {
+    let mut rng = sim::Rng::new(20261214);
+    let axis = Unit::new_normalize(Vec3::new(rng.normal(), rng.normal(), rng.normal()));
+    let gains = [
+        ("isotropic K_phi = 100 I", Mat3::identity() * 100.0),
+        (
+            "K_phi = diag(250, 92, 0)",
+            Mat3::from_diagonal(&Vec3::new(250.0, 92.0, 0.0)),
+        ),
+    ];
+    let mut csv = String::from("k_phi,phi,k_log,k_im\n");
+    let mut series = Vec::new();
+    let mut summary = serde_json::Map::new();
+    for (name, k) in gains {
+        let (mut log_pts, mut im_pts) = (Vec::new(), Vec::new());
+        let (mut lmin, mut lmax) = (f64::INFINITY, 0.0_f64);
+        for i in 0..=1000 {
+            let phi = core::f64::consts::PI * i as f64 / 1000.0;
+            let r = UnitQuat::from_axis_angle(&axis, phi);
+            let kn = k * axis.into_inner();
+            let k_log = (w_inv_transpose_mul(&r, &kn) * 4.0).norm();
+            let e_t = kn * r.w + r.vec3().cross(&kn); // E'^T v = Re(r) v + Im(r) x v
+            let k_im = (e_t * 2.0).norm();
+            lmin = lmin.min(k_log);
+            lmax = lmax.max(k_log);
+            log_pts.push((phi, k_log));
+            im_pts.push((phi, k_im));
+            let _ = writeln!(csv, "{name},{phi},{k_log},{k_im}");
+        }
+        summary.insert(
+            name.to_string(),
+            json!({"k_log_min": lmin, "k_log_max": lmax}),
+        );
+        series.push((format!("K_Log, {name}"), log_pts));
+        series.push((format!("K_Im, {name}"), im_pts));
+    }
+    write(&dir.join("e9.csv"), &csv)?;
+    let s: Vec<Series> = series
+        .iter()
+        .map(|(l, p)| Series {
+            label: l,
+            points: p.clone(),
+        })
+        .collect();
+    line_plot(
+        &dir.join("e9_stiffness_norms.png"),
+        "E9: norms of K_Log and K_Im",
+        "rotation angle phi (rad)",
+        "norm (N m/rad)",
+        &s,
+        false,
+    )?;
+    Ok(json!({
+        "thesis": "K_Log constant (= 2 lambda) for isotropic K_phi; K_Im varies",
+        "measured": summary,
+    }))
+}
+
+/// Runs `cellctl experiment`.
+pub fn run(args: &ExperimentArgs) -> Result<(), CliError> {
+    let mut ids: Vec<String> = Vec::new();
+    for id in &args.ids {
+        let id = id.to_ascii_uppercase();
+        if id == "ALL" {
+            ids.extend(IMPLEMENTED.iter().map(|s| s.to_string()));
+        } else if IMPLEMENTED.contains(&id.as_str()) {
+            ids.push(id);
+        } else if id.starts_with('E') && id[1..].parse::<u32>().is_ok_and(|n| (1..=11).contains(&n))
+        {
+            return Err(CliError::Input(format!(
+                "{id}: not implemented yet (implemented: {})",
+                IMPLEMENTED.join(", ")
+            )));
+        } else {
+            return Err(CliError::Input(format!(
+                "{id}: unknown experiment (E1 ... E11 or all)"
+            )));
+        }
+    }
+    let mut all = serde_json::Map::new();
+    for id in ids {
+        let dir = args.out.join(id.to_ascii_lowercase());
+        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+        eprintln!("{id}: running ...");
+        let t0 = std::time::Instant::now();
+        let result = match id.as_str() {
+            "E1" => e1(args, &dir)?,
+            "E7" => e7(&dir)?,
+            _ => e9(&dir)?,
+        };
+        write(
+            &dir.join("summary.json"),
+            &serde_json::to_string_pretty(&result).unwrap_or_default(),
+        )?;
+        eprintln!(
+            "{id}: done in {:.1} s, written to {}",
+            t0.elapsed().as_secs_f64(),
+            dir.display()
+        );
+        all.insert(id, result);
+    }
+    crate::print_line(&Value::Object(all).to_string())
+}

@@ -1,0 +1,89 @@
+//! `cellctl experiment` end to end: files written, and the headline numbers of E1, E7 and E9.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use serde_json::Value;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+#[test]
+fn e1_e7_e9_reproduce_their_headlines() {
+    let out = std::env::temp_dir().join(format!("cellctl-experiments-{}", std::process::id()));
+    let run = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .current_dir(repo())
+        .args(["experiment", "all", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("E1: running") && err.contains("E9: done"),
+        "progress: {err}"
+    );
+    let v: Value = serde_json::from_slice(&run.stdout).unwrap();
+    for (dir, files) in [
+        (
+            "e1",
+            &[
+                "e1.csv",
+                "e1_joint_speed.png",
+                "e1_condition_number.png",
+                "summary.json",
+            ][..],
+        ),
+        (
+            "e7",
+            &["e7.csv", "e7_rotation_travelled.png", "summary.json"][..],
+        ),
+        (
+            "e9",
+            &["e9.csv", "e9_stiffness_norms.png", "summary.json"][..],
+        ),
+    ] {
+        for f in files {
+            let p = out.join(dir).join(f);
+            let bytes = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            if f.ends_with(".png") {
+                assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "{f} is a PNG");
+            }
+        }
+    }
+    let e1 = &v["E1"]["measured"];
+    let t7 = e1["7 links"]["blow_up_time_s"].as_f64().unwrap();
+    assert!(
+        (3.0..7.0).contains(&t7),
+        "7 links blow up after about 5 s: {t7}"
+    );
+    assert!(e1["3 links"]["blow_up_time_s"].is_null());
+    let f = e1["7 links"]["inverse_mass_matrix_frobenius_at_q0"]
+        .as_f64()
+        .unwrap();
+    assert!((f - 3890.1).abs() < 0.5);
+    let e7 = &v["E7"]["measured"];
+    let short = e7["rotation, switched"]["rotation_travelled_rad"]
+        .as_f64()
+        .unwrap();
+    let long = e7["rotation, unswitched"]["rotation_travelled_rad"]
+        .as_f64()
+        .unwrap();
+    assert!((short - 0.2).abs() < 0.01 && (long - (2.0 * std::f64::consts::PI - 0.2)).abs() < 0.05);
+    let e9 = &v["E9"]["measured"]["isotropic K_phi = 100 I"];
+    let (lo, hi) = (
+        e9["k_log_min"].as_f64().unwrap(),
+        e9["k_log_max"].as_f64().unwrap(),
+    );
+    assert!(
+        (lo - 200.0).abs() < 1e-9 && (hi - 200.0).abs() < 1e-9,
+        "K_Log = 2 lambda: {lo} {hi}"
+    );
+    let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["experiment", "E42"])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
