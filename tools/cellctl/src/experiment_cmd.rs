@@ -144,13 +144,7 @@ fn e1(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
         cond_series.push((name.to_string(), conds));
     }
     write(&dir.join("e1.csv"), &csv)?;
-    let s: Vec<Series> = speed_series
-        .iter()
-        .map(|(l, p)| Series {
-            label: l,
-            points: p.clone(),
-        })
-        .collect();
+    let s = as_series(&speed_series);
     line_plot(
         &dir.join("e1_joint_speed.png"),
         "E1: LBR4+ under zero torque (speeds clipped at 1e4 rad/s)",
@@ -159,13 +153,7 @@ fn e1(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
         &s,
         true,
     )?;
-    let s: Vec<Series> = cond_series
-        .iter()
-        .map(|(l, p)| Series {
-            label: l,
-            points: p.clone(),
-        })
-        .collect();
+    let s = as_series(&cond_series);
     line_plot(
         &dir.join("e1_condition_number.png"),
         "E1: condition number of M(q)",
@@ -178,6 +166,18 @@ fn e1(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
         "thesis": "cond(M) up to ~15e3; |M(q0)^-1|_F = 3.8901e3; joint velocities blow up after ~5 s; fewer links are better conditioned",
         "measured": summary,
     }))
+}
+
+type Curves = Vec<(String, Vec<(f64, f64)>)>;
+
+fn as_series(curves: &Curves) -> Vec<Series<'_>> {
+    curves
+        .iter()
+        .map(|(label, points)| Series {
+            label,
+            points: points.clone(),
+        })
+        .collect()
 }
 
 fn rot_z_half(half: f64) -> UnitDualQuat {
@@ -259,13 +259,7 @@ fn e7(dir: &Path) -> Result<Value, CliError> {
         series.push((name.to_string(), pts));
     }
     write(&dir.join("e7.csv"), &csv)?;
-    let s: Vec<Series> = series
-        .iter()
-        .map(|(l, p)| Series {
-            label: l,
-            points: p.clone(),
-        })
-        .collect();
+    let s = as_series(&series);
     line_plot(
         &dir.join("e7_rotation_travelled.png"),
         "E7: rotation travelled by ACLog",
@@ -318,13 +312,7 @@ fn e9(dir: &Path) -> Result<Value, CliError> {
         series.push((format!("K_Im, {name}"), im_pts));
     }
     write(&dir.join("e9.csv"), &csv)?;
-    let s: Vec<Series> = series
-        .iter()
-        .map(|(l, p)| Series {
-            label: l,
-            points: p.clone(),
-        })
-        .collect();
+    let s = as_series(&series);
     line_plot(
         &dir.join("e9_stiffness_norms.png"),
         "E9: norms of K_Log and K_Im",
