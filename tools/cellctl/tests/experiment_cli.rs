@@ -81,6 +81,25 @@ fn e1_e7_e9_reproduce_their_headlines() {
         (lo - 200.0).abs() < 1e-9 && (hi - 200.0).abs() < 1e-9,
         "K_Log = 2 lambda: {lo} {hi}"
     );
+    // E11: x_c departs from x_d under the 0.74 kg load, returns after it is removed, and the
+    // robot tracks x_c throughout
+    let e11 = &v["E11"]["measured"];
+    let f = |k: &str| e11[k].as_f64().unwrap();
+    assert!(
+        f("max_deviation_m") > 0.1,
+        "departs: {}",
+        f("max_deviation_m")
+    );
+    assert!(
+        f("final_deviation_m") < 0.1 * f("max_deviation_m"),
+        "returns: {}",
+        f("final_deviation_m")
+    );
+    assert!(
+        f("max_tracking_error_m") < 5e-3,
+        "tracks: {}",
+        f("max_tracking_error_m")
+    );
     let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .args(["experiment", "E42"])
         .output()
