@@ -100,6 +100,19 @@ fn e1_e7_e9_reproduce_their_headlines() {
         "tracks: {}",
         f("max_tracking_error_m")
     );
+    // E10: 20 N on the absolute variable over K = 80 N/m: 0.25 m away, and back; no internal
+    // force; the relative pose moves far less than the absolute one
+    let e10 = &v["E10"]["measured"];
+    let g = |k: &str| e10[k].as_f64().unwrap();
+    assert!(
+        (g("max_absolute_deviation_m") - 0.25).abs() < 0.01,
+        "{}",
+        g("max_absolute_deviation_m")
+    );
+    assert!(g("final_absolute_deviation_m") < 0.01);
+    assert!(g("max_internal_force_n") < 1e-9);
+    assert!(g("max_relative_deviation") < 0.1 * g("max_absolute_deviation_m"));
+    assert!(g("max_tracking_error_m") < 0.01);
     let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .args(["experiment", "E42"])
         .output()
