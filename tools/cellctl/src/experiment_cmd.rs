@@ -4,8 +4,8 @@
 //!
 //! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E7 (unwinding), E9 (the
 //! norms of K_Log and K_Im), E10 (BAZAR: the whole-body admittance and kinematic control), E11
-//! (a carried 0.74 kg object, the whole loop: ACLog, the
-//! second-order kinematic controller, the position-actuated LWR4+). The others come with issue 5.
+//! (a carried 0.74 kg object, the whole loop: ACLog, the second-order kinematic controller, the
+//! position-actuated LWR4+). The others come with issue 5.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
