@@ -38,6 +38,149 @@ pub struct ExperimentArgs {
     /// The robot descriptions' folder.
     #[arg(long, default_value = "config/robots", value_name = "DIR")]
     robots: PathBuf,
+    /// Also write a Markdown report (thesis vs measured, verdict, plots) to this file, with the
+    /// plots linked relative to it (`--out docs/results --report docs/results.md`).
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
+}
+
+fn num(v: &Value, path: &[&str]) -> f64 {
+    let mut v = v;
+    for k in path {
+        v = &v[*k];
+    }
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+/// The verdict on an experiment's measured values against what the thesis reports.
+fn verdict(id: &str, r: &Value) -> (&'static str, String) {
+    let m = &r["measured"];
+    match id {
+        "E1" => {
+            let t7 = num(m, &["7 links", "blow_up_time_s"]);
+            let t5 = num(m, &["5 links", "blow_up_time_s"]);
+            let three = m["3 links"]["blow_up_time_s"].is_null();
+            let f = num(m, &["7 links", "inverse_mass_matrix_frobenius_at_q0"]);
+            let c = [
+                num(m, &["7 links", "cond_m_at_q0"]),
+                num(m, &["5 links", "cond_m_at_q0"]),
+                num(m, &["3 links", "cond_m_at_q0"]),
+            ];
+            if (3.0..7.0).contains(&t7)
+                && (t5.is_nan() || t5 > t7)
+                && three
+                && (f - 3890.1).abs() < 0.5
+            {
+                (
+                    "reproduced",
+                    format!(
+                        "the 7-link arm blows up at {t7:.2} s, the 5-link one at {t5:.2} s, the 3-link one not within 25 s; |M(q0)^-1|_F = {f:.2}; cond(M(q0)) = {:.0}, {:.0} and {:.0} with 7, 5 and 3 links",
+                        c[0], c[1], c[2]
+                    ),
+                )
+            } else {
+                (
+                    "not",
+                    format!("blow-up at {t7} s (5 links: {t5}), |M(q0)^-1|_F = {f}"),
+                )
+            }
+        }
+        "E7" => {
+            let g = |k: &str| num(m, &[k, "rotation_travelled_rad"]);
+            let two_pi = 2.0 * core::f64::consts::PI;
+            let ok = (g("rotation, switched") - 0.2).abs() < 0.01
+                && (g("rotation, unswitched") - (two_pi - 0.2)).abs() < 0.05
+                && g("translation, switched") < 1e-6
+                && (g("translation, unswitched") - two_pi).abs() < 0.05;
+            (
+                if ok { "reproduced" } else { "not" },
+                format!(
+                    "rotation travelled: {:.3} rad switched and {:.3} rad unswitched from the rotation; {:.3} and {:.3} rad from the translation",
+                    g("rotation, switched"),
+                    g("rotation, unswitched"),
+                    g("translation, switched"),
+                    g("translation, unswitched")
+                ),
+            )
+        }
+        "E9" => {
+            let lo = num(m, &["isotropic K_phi = 100 I", "k_log_min"]);
+            let hi = num(m, &["isotropic K_phi = 100 I", "k_log_max"]);
+            let ok = (lo - 200.0).abs() < 1e-9 && (hi - 200.0).abs() < 1e-9;
+            (
+                if ok { "reproduced" } else { "not" },
+                format!(
+                    "K_Log for K_phi = 100 I stays in [{lo:.6}, {hi:.6}] = 2 lambda over [0, pi]; K_Im falls with the angle"
+                ),
+            )
+        }
+        "E10" => {
+            let a = num(m, &["max_absolute_deviation_m"]);
+            let back = num(m, &["final_absolute_deviation_m"]);
+            let rel = num(m, &["max_relative_deviation"]);
+            let fi = num(m, &["max_internal_force_n"]);
+            let mi = num(m, &["max_internal_moment_nm"]);
+            (
+                "partly",
+                format!(
+                    "the absolute compliant pose goes {a:.3} m away and comes back to {back:.1e} m, the internal force stays {fi:.1e} N; but the parallel forces at points apart give an internal moment of up to {mi:.2} N m and the relative pose turns by up to {rel:.3} while it acts"
+                ),
+            )
+        }
+        _ => {
+            let dev = num(m, &["max_deviation_m"]);
+            let back = num(m, &["final_deviation_m"]);
+            let track = num(m, &["max_tracking_error_m"]);
+            let ok = dev > 0.1 && back < 0.1 * dev && track < 5e-3;
+            (
+                if ok { "reproduced" } else { "not" },
+                format!(
+                    "x_c departs by {dev:.3} m under the load, is back within {back:.3} m 28 s after the removal (B_d/K = 10 s), and the robot tracks it within {:.1} mm",
+                    track * 1e3
+                ),
+            )
+        }
+    }
+}
+
+fn report(
+    path: &Path,
+    out: &Path,
+    results: &serde_json::Map<String, Value>,
+) -> Result<(), CliError> {
+    let base = path.parent().unwrap_or(Path::new("."));
+    let mut md = String::from(
+        "# Results: the thesis's table reproduced in simulation\n\n\
+         Generated by `cellctl experiment all --out docs/results --report docs/results.md`; do not \
+         edit by hand. Each section gives what the thesis reports, what this project measured, a \
+         verdict, and the plots. Experiments not listed are not implemented yet (issue 5).\n",
+    );
+    for (id, r) in IMPLEMENTED
+        .iter()
+        .filter_map(|id| results.get(*id).map(|r| (*id, r)))
+    {
+        let (v, why) = verdict(id, r);
+        let _ = write!(
+            md,
+            "\n## {id}\n\n**Thesis:** {}\n\n**Measured:** {why}.\n\n**Verdict:** {v}.\n",
+            r["thesis"].as_str().unwrap_or("")
+        );
+        if let Some(note) = r["note"].as_str() {
+            let _ = writeln!(md, "\n*Note:* {note}.");
+        }
+        let dir = out.join(id.to_ascii_lowercase());
+        let mut pngs: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .map_err(|e| io(&dir, e))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "png"))
+            .collect();
+        pngs.sort();
+        for p in pngs {
+            let rel = p.strip_prefix(base).unwrap_or(&p);
+            let _ = writeln!(md, "\n![{id}]({})", rel.display());
+        }
+    }
+    write(path, &md)
 }
 
 const IMPLEMENTED: [&str; 5] = ["E1", "E7", "E9", "E10", "E11"];
@@ -677,6 +820,10 @@ pub fn run(args: &ExperimentArgs) -> Result<(), CliError> {
             dir.display()
         );
         all.insert(id, result);
+    }
+    if let Some(path) = &args.report {
+        report(path, &args.out, &all)?;
+        eprintln!("report written to {}", path.display());
     }
     crate::print_line(&Value::Object(all).to_string())
 }

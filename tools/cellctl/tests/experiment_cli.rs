@@ -17,6 +17,8 @@ fn e1_e7_e9_reproduce_their_headlines() {
         .current_dir(repo())
         .args(["experiment", "all", "--out"])
         .arg(&out)
+        .arg("--report")
+        .arg(out.join("results.md"))
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&run.stderr);
@@ -113,6 +115,14 @@ fn e1_e7_e9_reproduce_their_headlines() {
     assert!(g("max_internal_force_n") < 1e-9);
     assert!(g("max_relative_deviation") < 0.1 * g("max_absolute_deviation_m"));
     assert!(g("max_tracking_error_m") < 0.01);
+    // the report: a section per experiment with its verdict and plots
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    for id in ["E1", "E7", "E9", "E10", "E11"] {
+        assert!(md.contains(&format!("## {id}\n")), "{id} in the report");
+    }
+    assert_eq!(md.matches("**Verdict:** reproduced.").count(), 4);
+    assert_eq!(md.matches("**Verdict:** partly.").count(), 1);
+    assert!(md.contains("![E11](e11/e11_height.png)"));
     let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .args(["experiment", "E42"])
         .output()
