@@ -2,7 +2,8 @@
 //! (`../shared/thesis/GUIDE.md`) in simulation, writing per experiment a CSV time series, PNG
 //! plots and a `summary.json`, and printing progress to standard error.
 //!
-//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E7 (unwinding), E9 (the
+//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E3 (joint-space control
+//! and its sensitivity to the motor inertias), E7 (unwinding), E9 (the
 //! norms of K_Log and K_Im), E10 (BAZAR: the whole-body admittance and kinematic control), E11
 //! (a carried 0.74 kg object, the whole loop: ACLog, the second-order kinematic controller, the
 //! position-actuated LWR4+). The others come with issue 5.
@@ -29,7 +30,7 @@ use crate::plot::{Series, line_plot};
 /// Arguments of `cellctl experiment`.
 #[derive(Args)]
 pub struct ExperimentArgs {
-    /// Experiments to run: E1, E7, E9, E10, E11, or `all`.
+    /// Experiments to run: E1, E3, E7, E9, E10, E11, or `all`.
     #[arg(required = true, value_name = "ID")]
     ids: Vec<String>,
     /// Where to write the results (one folder per experiment).
@@ -114,6 +115,35 @@ fn verdict(id: &str, r: &Value) -> (&'static str, String) {
                 ),
             )
         }
+        "E3" => {
+            let mut lines = Vec::new();
+            let mut any = false;
+            for scale in ["Mm x 1", "Mm x 2", "Mm x 4", "Mm x 8"] {
+                let s = &m[scale];
+                let st = |law: &str| s[law]["stable"].as_bool().unwrap_or(false);
+                let w = |law: &str| num(s, &[law, "final_wrist_error_rad"]);
+                if st("IDFL") && st("PID") && st("ACM") {
+                    any |= w("IDFL") > 10.0 * w("PID").max(1e-9)
+                        && w("IDFL") > 10.0 * w("ACM").max(1e-9);
+                }
+                lines.push(format!(
+                    "{scale}: IDFL {} (wrist error {:.1e} rad), PID {} ({:.1e}), ACM {} ({:.1e}, lowest estimate {:.3}, cond(M + a) {:.0} vs cond(M) {:.0})",
+                    if st("IDFL") { "stable" } else { "diverges" }, w("IDFL"),
+                    if st("PID") { "stable" } else { "diverges" }, w("PID"),
+                    if st("ACM") { "stable" } else { "diverges" }, w("ACM"),
+                    num(s, &["ACM", "lowest_estimate"]),
+                    num(s, &["ACM", "cond_m_plus_estimates_at_goal"]),
+                    num(s, &["ACM", "cond_m_at_goal"]),
+                ));
+            }
+            (
+                if any { "partly" } else { "not" },
+                format!(
+                    "{}. Where all three are stable, IDFL keeps the wrist error the others remove; at the assumed Mm (x 1) the explicit 25 ms integration does not hold, which the thesis's unknown Mm must have allowed",
+                    lines.join("; ")
+                ),
+            )
+        }
         "E10" => {
             let a = num(m, &["max_absolute_deviation_m"]);
             let back = num(m, &["final_absolute_deviation_m"]);
@@ -183,7 +213,7 @@ fn report(
     write(path, &md)
 }
 
-const IMPLEMENTED: [&str; 5] = ["E1", "E7", "E9", "E10", "E11"];
+const IMPLEMENTED: [&str; 6] = ["E1", "E3", "E7", "E9", "E10", "E11"];
 
 fn io(path: &Path, e: std::io::Error) -> CliError {
     CliError::Output(format!("{}: {e}", path.display()))
@@ -332,6 +362,147 @@ fn rot_z_half(half: f64) -> UnitDualQuat {
         0.0,
         half.sin(),
     )))
+}
+
+/// E3 (5.2.3): the LBR4+ in joint space from `q0` to `q_d` (KP 9, KD 6, KI 0; ACM with alpha 1.5,
+/// L 0.15, beta 0.015, a(0) of the thesis), 2000 steps of 25 ms, the plant `M + s Mm` with the
+/// assumed motor inertias scaled by `s`: the thesis does not give its `Mm`, and the result
+/// depends on it (at 25 ms the explicit integration needs enough reflected inertia at the
+/// wrist), so the study is made for several `s`.
+fn e3(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
+    use control::dynamic::{
+        Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
+    };
+    use model::dynamics::forward_dynamics;
+    let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
+    let pi = core::f64::consts::PI;
+    let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
+    let qd = [0.0, pi / 2.0, -pi / 2.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
+    let a0 = vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02];
+    let dt = 0.025;
+    let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
+    let bad = |e: control::ParamError| CliError::Input(e.to_string());
+    let zeros = [0.0; 7];
+    let reference = JointReference {
+        q: &qd,
+        qd: &zeros,
+        qdd: &zeros,
+    };
+    let mut csv = String::from("mm_scale,controller,t,error_norm\n");
+    let mut curves: Curves = Vec::new();
+    let mut summary = serde_json::Map::new();
+    for scale in [1.0, 2.0, 4.0, 8.0] {
+        let mut params = lbr.params().clone();
+        params.motor_inertia.iter_mut().for_each(|m| *m *= scale);
+        let plant_chain = SerialChain::new(params).map_err(|e| CliError::Input(e.to_string()))?;
+        let mut by_law = serde_json::Map::new();
+        for law in ["IDFL", "PID", "ACM"] {
+            let mut idfl = Idfl::new(gains.clone(), &lbr).map_err(bad)?;
+            let mut pid = PidGravity::new(gains.clone(), &lbr).map_err(bad)?;
+            let mut acm = Adaptive::new(
+                AdaptiveParams {
+                    gains: gains.clone(),
+                    alpha: 1.5,
+                    rates: vec![0.15; 7],
+                    initial: a0.clone(),
+                    kind: AdaptiveKind::Acm { beta: 0.015 },
+                },
+                &lbr,
+            )
+            .map_err(bad)?;
+            let mut plant = ChainData::new(&plant_chain);
+            let (mut q, mut v) = (q0.to_vec(), vec![0.0; 7]);
+            let mut stable = true;
+            let mut pts = Vec::new();
+            for k in 0..2000 {
+                let step = match law {
+                    "IDFL" => idfl.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
+                    "PID" => pid.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
+                    _ => acm.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
+                };
+                let Ok(tau) = step else {
+                    stable = false;
+                    break;
+                };
+                let Ok(qdd) = forward_dynamics(
+                    &plant_chain,
+                    &mut plant,
+                    &q,
+                    &v,
+                    &tau,
+                    MotorInertia::Include,
+                ) else {
+                    stable = false;
+                    break;
+                };
+                let qdd = qdd.as_slice().to_vec();
+                for i in 0..7 {
+                    v[i] += dt * qdd[i];
+                    q[i] += dt * v[i];
+                }
+                let e = q
+                    .iter()
+                    .zip(&qd)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                if !e.is_finite() || e > 100.0 {
+                    stable = false;
+                    break;
+                }
+                let t = (k + 1) as f64 * dt;
+                let _ = writeln!(csv, "{scale},{law},{t},{e}");
+                pts.push((t, e));
+            }
+            let wrist = q
+                .iter()
+                .zip(&qd)
+                .skip(4)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let final_err = pts.last().map_or(f64::NAN, |p| p.1);
+            let mut entry = json!({"stable": stable, "final_error_norm_rad": final_err, "final_wrist_error_rad": wrist});
+            if law == "ACM" {
+                entry["lowest_estimate"] = json!(
+                    acm.estimates()
+                        .iter()
+                        .copied()
+                        .fold(f64::INFINITY, f64::min)
+                );
+                let mut d = ChainData::new(&lbr);
+                let m = mass_matrix(&lbr, &mut d, &qd, MotorInertia::Exclude)
+                    .map_err(|e| CliError::Input(e.to_string()))?
+                    .clone();
+                let ev = m.symmetric_eigenvalues();
+                let mut ma = m.clone();
+                for (i, a) in acm.estimates().iter().enumerate() {
+                    ma[(i, i)] += a;
+                }
+                let eva = ma.symmetric_eigenvalues();
+                entry["cond_m_at_goal"] = json!(ev.max() / ev.min());
+                entry["cond_m_plus_estimates_at_goal"] = json!(eva.max() / eva.min());
+            }
+            if scale == 8.0 {
+                curves.push((format!("{law} (Mm x 8)"), pts));
+            }
+            by_law.insert(law.to_string(), entry);
+        }
+        summary.insert(format!("Mm x {scale}"), Value::Object(by_law));
+    }
+    write(&dir.join("e3.csv"), &csv)?;
+    line_plot(
+        &dir.join("e3_joint_error.png"),
+        "E3: LBR4+ joint-space control, T = 25 ms",
+        "time (s)",
+        "|q - q_d| (rad)",
+        &as_series(&curves),
+        true,
+    )?;
+    Ok(json!({
+        "thesis": "IDFL oscillates and keeps a steady-state error on joints 5-7; ACM smoothest; cond(M) ~ 7677 vs cond(M + Mm) ~ 100.5",
+        "note": "the thesis does not give the plant's motor inertias; with the assumed ones scaled by 1, 2, 4 and 8 the study shows which laws stay stable at T = 25 ms and what is left after 50 s",
+        "measured": summary,
+    }))
 }
 
 /// E7 (5.5.1): ACLog on a free-flying body with and without the unwinding switch (4.24).
@@ -805,6 +976,7 @@ pub fn run(args: &ExperimentArgs) -> Result<(), CliError> {
         let t0 = std::time::Instant::now();
         let result = match id.as_str() {
             "E1" => e1(args, &dir)?,
+            "E3" => e3(args, &dir)?,
             "E7" => e7(&dir)?,
             "E9" => e9(&dir)?,
             "E10" => e10(args, &dir)?,

@@ -115,13 +115,22 @@ fn e1_e7_e9_reproduce_their_headlines() {
     assert!(g("max_internal_force_n") < 1e-9);
     assert!(g("max_relative_deviation") < 0.1 * g("max_absolute_deviation_m"));
     assert!(g("max_tracking_error_m") < 0.01);
+    // E3 with the plant's motor inertias doubled or more: IDFL keeps a wrist error that PID and
+    // ACM remove, ACM's estimates stay above beta, and cond(M + a) comes down to about 100
+    let e3 = &v["E3"]["measured"]["Mm x 2"];
+    assert!(e3["IDFL"]["final_wrist_error_rad"].as_f64().unwrap() > 1e-3);
+    assert!(e3["PID"]["final_wrist_error_rad"].as_f64().unwrap() < 1e-9);
+    assert!(e3["ACM"]["final_wrist_error_rad"].as_f64().unwrap() < 1e-9);
+    assert!(e3["ACM"]["lowest_estimate"].as_f64().unwrap() >= 0.015 - 1e-12);
+    let c = e3["ACM"]["cond_m_plus_estimates_at_goal"].as_f64().unwrap();
+    assert!(c < 150.0, "cond(M + a) = {c}");
     // the report: a section per experiment with its verdict and plots
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
-    for id in ["E1", "E7", "E9", "E10", "E11"] {
+    for id in ["E1", "E3", "E7", "E9", "E10", "E11"] {
         assert!(md.contains(&format!("## {id}\n")), "{id} in the report");
     }
     assert_eq!(md.matches("**Verdict:** reproduced.").count(), 4);
-    assert_eq!(md.matches("**Verdict:** partly.").count(), 1);
+    assert_eq!(md.matches("**Verdict:** partly.").count(), 2);
     assert!(md.contains("![E11](e11/e11_height.png)"));
     let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .args(["experiment", "E42"])
