@@ -2,7 +2,8 @@
 //! (`../shared/thesis/GUIDE.md`) in simulation, writing per experiment a CSV time series, PNG
 //! plots and a `summary.json`, and printing progress to standard error.
 //!
-//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E3 (joint-space control
+//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E2 (AC and ACM
+//! estimates), E3 (joint-space control
 //! and its sensitivity to the motor inertias), E7 (unwinding), E9 (the
 //! norms of K_Log and K_Im), E10 (BAZAR: the whole-body admittance and kinematic control), E11
 //! (a carried 0.74 kg object, the whole loop: ACLog, the second-order kinematic controller, the
@@ -30,7 +31,7 @@ use crate::plot::{Series, line_plot};
 /// Arguments of `cellctl experiment`.
 #[derive(Args)]
 pub struct ExperimentArgs {
-    /// Experiments to run: E1, E3, E7, E9, E10, E11, or `all`.
+    /// Experiments to run: E1, E2, E3, E7, E9, E10, E11, or `all`.
     #[arg(required = true, value_name = "ID")]
     ids: Vec<String>,
     /// Where to write the results (one folder per experiment).
@@ -112,6 +113,36 @@ fn verdict(id: &str, r: &Value) -> (&'static str, String) {
                 if ok { "reproduced" } else { "not" },
                 format!(
                     "K_Log for K_phi = 100 I stays in [{lo:.6}, {hi:.6}] = 2 lambda over [0, pi]; K_Im falls with the angle"
+                ),
+            )
+        }
+        "E2" => {
+            let mut lines = Vec::new();
+            let mut ac_negative = false;
+            let mut acm_positive = true;
+            for t in ["T = 0.05 s", "T = 0.025 s", "T = 0.01 s", "T = 0.005 s"] {
+                let stable = m[t]["AC"]["stable"].as_bool().unwrap_or(false)
+                    && m[t]["ACM"]["stable"].as_bool().unwrap_or(false);
+                if !stable {
+                    lines.push(format!("{t}: the closed loop diverges (the plant's motor inertias are too small for this step)"));
+                    continue;
+                }
+                let ac = num(m, &[t, "AC", "lowest_estimate"]);
+                let acm = num(m, &[t, "ACM", "lowest_estimate"]);
+                ac_negative |= ac < 0.0;
+                acm_positive &= acm > 0.0;
+                lines.push(format!("{t}: AC down to {ac:.4}, ACM down to {acm:.4}"));
+            }
+            let v = if ac_negative && acm_positive {
+                "partly"
+            } else {
+                "not"
+            };
+            (
+                v,
+                format!(
+                    "{} (kg m^2). AC's estimates go negative and ACM's stay positive, as in the thesis; ACM's never go negative even at large T here, where the thesis saw some transiently negative",
+                    lines.join("; ")
                 ),
             )
         }
@@ -213,7 +244,7 @@ fn report(
     write(path, &md)
 }
 
-const IMPLEMENTED: [&str; 6] = ["E1", "E3", "E7", "E9", "E10", "E11"];
+const IMPLEMENTED: [&str; 7] = ["E1", "E2", "E3", "E7", "E9", "E10", "E11"];
 
 fn io(path: &Path, e: std::io::Error) -> CliError {
     CliError::Output(format!("{}: {e}", path.display()))
@@ -362,6 +393,112 @@ fn rot_z_half(half: f64) -> UnitDualQuat {
         0.0,
         half.sin(),
     )))
+}
+
+/// E2 (5.2.1-5.2.2): AC against ACM on E3's motion (KP 9, KD 6, alpha 1.5, L 0.15), beta 1e-3,
+/// a(0) = 0.05 each, for T = 0.05, 0.025, 0.01 and 0.005 s over 50 s, the plant `M + 2 Mm` (E3
+/// shows the assumed `Mm` is too small for the largest steps): the lowest estimate of each.
+fn e2(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
+    use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
+    use model::dynamics::forward_dynamics;
+    let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
+    let pi = core::f64::consts::PI;
+    let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
+    let qd = [0.0, pi / 2.0, -pi / 2.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
+    let mut params = lbr.params().clone();
+    params.motor_inertia.iter_mut().for_each(|m| *m *= 2.0);
+    let plant_chain = SerialChain::new(params).map_err(|e| CliError::Input(e.to_string()))?;
+    let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
+    let bad = |e: control::ParamError| CliError::Input(e.to_string());
+    let zeros = [0.0; 7];
+    let reference = JointReference {
+        q: &qd,
+        qd: &zeros,
+        qdd: &zeros,
+    };
+    let mut csv = String::from("law,T,t,lowest_estimate\n");
+    let mut curves: Curves = Vec::new();
+    let mut summary = serde_json::Map::new();
+    for dt in [0.05, 0.025, 0.01, 0.005] {
+        let mut by_law = serde_json::Map::new();
+        for (name, kind) in [
+            ("AC", AdaptiveKind::Ac),
+            ("ACM", AdaptiveKind::Acm { beta: 1e-3 }),
+        ] {
+            let mut c = Adaptive::new(
+                AdaptiveParams {
+                    gains: gains.clone(),
+                    alpha: 1.5,
+                    rates: vec![0.15; 7],
+                    initial: vec![0.05; 7],
+                    kind,
+                },
+                &lbr,
+            )
+            .map_err(bad)?;
+            let mut plant = ChainData::new(&plant_chain);
+            let (mut q, mut v) = (q0.to_vec(), vec![0.0; 7]);
+            let (mut lowest, mut stable, mut negative) = (f64::INFINITY, true, 0usize);
+            let mut pts = Vec::new();
+            let steps = (50.0 / dt) as usize;
+            for k in 0..steps {
+                let Ok(tau) = c.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec) else {
+                    stable = false;
+                    break;
+                };
+                let Ok(qdd) = forward_dynamics(
+                    &plant_chain,
+                    &mut plant,
+                    &q,
+                    &v,
+                    &tau,
+                    MotorInertia::Include,
+                ) else {
+                    stable = false;
+                    break;
+                };
+                let qdd = qdd.as_slice().to_vec();
+                for i in 0..7 {
+                    v[i] += dt * qdd[i];
+                    q[i] += dt * v[i];
+                }
+                if !q.iter().all(|x| x.is_finite() && x.abs() < 100.0) {
+                    stable = false;
+                    break;
+                }
+                let low = c.estimates().iter().copied().fold(f64::INFINITY, f64::min);
+                lowest = lowest.min(low);
+                let t = (k + 1) as f64 * dt;
+                if k % ((0.1 / dt).round().max(1.0) as usize) == 0 {
+                    let _ = writeln!(csv, "{name},{dt},{t},{low}");
+                    pts.push((t, low));
+                }
+            }
+            negative += c.estimates().iter().filter(|a| **a < 0.0).count();
+            by_law.insert(
+                name.to_string(),
+                json!({"stable": stable, "lowest_estimate": lowest, "negative_at_end": negative}),
+            );
+            if (dt - 0.025).abs() < 1e-12 {
+                curves.push((format!("{name}, T = {dt} s"), pts));
+            }
+        }
+        summary.insert(format!("T = {dt} s"), Value::Object(by_law));
+    }
+    write(&dir.join("e2.csv"), &csv)?;
+    line_plot(
+        &dir.join("e2_lowest_estimate.png"),
+        "E2: lowest estimated motor inertia, AC and ACM",
+        "time (s)",
+        "min_i a_i (kg m^2)",
+        &as_series(&curves),
+        false,
+    )?;
+    Ok(json!({
+        "thesis": "AC estimates go negative; ACM stays positive; large T makes some transiently negative",
+        "note": "this ACM also projects a discrete step that would cross beta from inside (docs/controllers.md), so its estimates never go below beta at any T; the plant carries twice the assumed motor inertias",
+        "measured": summary,
+    }))
 }
 
 /// E3 (5.2.3): the LBR4+ in joint space from `q0` to `q_d` (KP 9, KD 6, KI 0; ACM with alpha 1.5,
@@ -976,6 +1113,7 @@ pub fn run(args: &ExperimentArgs) -> Result<(), CliError> {
         let t0 = std::time::Instant::now();
         let result = match id.as_str() {
             "E1" => e1(args, &dir)?,
+            "E2" => e2(args, &dir)?,
             "E3" => e3(args, &dir)?,
             "E7" => e7(&dir)?,
             "E9" => e9(&dir)?,

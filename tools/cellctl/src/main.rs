@@ -29,7 +29,7 @@ enum Command {
     /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
     /// object.
     Admittance(admittance_cmd::AdmittanceArgs),
-    /// Reproduce rows of the thesis's results table in simulation (E1, E3, E7, E9-E11 so far): CSV,
+    /// Reproduce rows of the thesis's results table in simulation (E1-E3, E7, E9-E11 so far): CSV,
     /// PNG plots and a summary per experiment.
     Experiment(experiment_cmd::ExperimentArgs),
 }

@@ -124,13 +124,17 @@ fn e1_e7_e9_reproduce_their_headlines() {
     assert!(e3["ACM"]["lowest_estimate"].as_f64().unwrap() >= 0.015 - 1e-12);
     let c = e3["ACM"]["cond_m_plus_estimates_at_goal"].as_f64().unwrap();
     assert!(c < 150.0, "cond(M + a) = {c}");
+    // E2: AC's estimates go negative, ACM's never below beta
+    let e2 = &v["E2"]["measured"]["T = 0.01 s"];
+    assert!(e2["AC"]["lowest_estimate"].as_f64().unwrap() < 0.0);
+    assert!(e2["ACM"]["lowest_estimate"].as_f64().unwrap() >= 1e-3 - 1e-15);
     // the report: a section per experiment with its verdict and plots
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
-    for id in ["E1", "E3", "E7", "E9", "E10", "E11"] {
+    for id in ["E1", "E2", "E3", "E7", "E9", "E10", "E11"] {
         assert!(md.contains(&format!("## {id}\n")), "{id} in the report");
     }
     assert_eq!(md.matches("**Verdict:** reproduced.").count(), 4);
-    assert_eq!(md.matches("**Verdict:** partly.").count(), 2);
+    assert_eq!(md.matches("**Verdict:** partly.").count(), 3);
     assert!(md.contains("![E11](e11/e11_height.png)"));
     let bad = Command::new(env!("CARGO_BIN_EXE_cellctl"))
         .args(["experiment", "E42"])
