@@ -395,12 +395,46 @@ fn rot_z_half(half: f64) -> UnitDualQuat {
     )))
 }
 
+/// Runs the torque-actuated `plant` (no friction, semi-implicit Euler (5.1)) from rest at `q0`
+/// for `steps` of `dt` under `control(q, qd) -> tau` (`None` refuses), calling `each(k, q)` after
+/// every step. Returns whether it stayed stable (no refusal, no divergence, |q| < 100 rad).
+fn run_plant(
+    plant: &SerialChain,
+    q0: &[f64],
+    dt: f64,
+    steps: usize,
+    mut control: impl FnMut(&[f64], &[f64]) -> Option<Vec<f64>>,
+    mut each: impl FnMut(usize, &[f64]),
+) -> Result<bool, CliError> {
+    let mut arm = TorqueArm::new(
+        plant,
+        TorqueArmParams {
+            motor_inertia: MotorInertia::Include,
+            friction: vec![0.0; plant.dof()],
+            integrator: Integrator::SemiImplicitEuler,
+        },
+        q0,
+    )
+    .map_err(|e| CliError::Input(e.to_string()))?;
+    for k in 0..steps {
+        let Some(tau) = control(arm.q(), arm.qd()) else {
+            return Ok(false);
+        };
+        if arm.step(plant, &tau, &PureDualQuat::ZERO, dt).is_err()
+            || !arm.q().iter().all(|x| x.abs() < 100.0)
+        {
+            return Ok(false);
+        }
+        each(k, arm.q());
+    }
+    Ok(true)
+}
+
 /// E2 (5.2.1-5.2.2): AC against ACM on E3's motion (KP 9, KD 6, alpha 1.5, L 0.15), beta 1e-3,
 /// a(0) = 0.05 each, for T = 0.05, 0.025, 0.01 and 0.005 s over 50 s, the plant `M + 2 Mm` (E3
 /// shows the assumed `Mm` is too small for the largest steps): the lowest estimate of each.
 fn e2(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
     use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
-    use model::dynamics::forward_dynamics;
     let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
     let pi = core::f64::consts::PI;
     let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
@@ -436,45 +470,34 @@ fn e2(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
                 &lbr,
             )
             .map_err(bad)?;
-            let mut plant = ChainData::new(&plant_chain);
-            let (mut q, mut v) = (q0.to_vec(), vec![0.0; 7]);
-            let (mut lowest, mut stable, mut negative) = (f64::INFINITY, true, 0usize);
+            // read by both closures: a cell
+            let lowest = std::cell::Cell::new(f64::INFINITY);
             let mut pts = Vec::new();
             let steps = (50.0 / dt) as usize;
-            for k in 0..steps {
-                let Ok(tau) = c.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec) else {
-                    stable = false;
-                    break;
-                };
-                let Ok(qdd) = forward_dynamics(
-                    &plant_chain,
-                    &mut plant,
-                    &q,
-                    &v,
-                    &tau,
-                    MotorInertia::Include,
-                ) else {
-                    stable = false;
-                    break;
-                };
-                let qdd = qdd.as_slice().to_vec();
-                for i in 0..7 {
-                    v[i] += dt * qdd[i];
-                    q[i] += dt * v[i];
-                }
-                if !q.iter().all(|x| x.is_finite() && x.abs() < 100.0) {
-                    stable = false;
-                    break;
-                }
-                let low = c.estimates().iter().copied().fold(f64::INFINITY, f64::min);
-                lowest = lowest.min(low);
-                let t = (k + 1) as f64 * dt;
-                if k % ((0.1 / dt).round().max(1.0) as usize) == 0 {
-                    let _ = writeln!(csv, "{name},{dt},{t},{low}");
-                    pts.push((t, low));
-                }
-            }
-            negative += c.estimates().iter().filter(|a| **a < 0.0).count();
+            let every = (0.1_f64 / dt).round().max(1.0) as usize;
+            let mut csv_rows = String::new();
+            let stable = run_plant(
+                &plant_chain,
+                &q0,
+                dt,
+                steps,
+                |q, v| {
+                    let tau = c.step(&lbr, q, v, &reference, dt).ok()?.to_vec();
+                    let low = c.estimates().iter().copied().fold(f64::INFINITY, f64::min);
+                    lowest.set(lowest.get().min(low));
+                    Some(tau)
+                },
+                |k, _| {
+                    if k % every == 0 {
+                        let t = (k + 1) as f64 * dt;
+                        let _ = writeln!(csv_rows, "{name},{dt},{t},{}", lowest.get());
+                        pts.push((t, lowest.get()));
+                    }
+                },
+            )?;
+            csv.push_str(&csv_rows);
+            let negative = c.estimates().iter().filter(|a| **a < 0.0).count();
+            let lowest = lowest.get();
             by_law.insert(
                 name.to_string(),
                 json!({"stable": stable, "lowest_estimate": lowest, "negative_at_end": negative}),
@@ -510,7 +533,6 @@ fn e3(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
     use control::dynamic::{
         Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
     };
-    use model::dynamics::forward_dynamics;
     let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
     let pi = core::f64::consts::PI;
     let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
@@ -547,50 +569,36 @@ fn e3(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
                 &lbr,
             )
             .map_err(bad)?;
-            let mut plant = ChainData::new(&plant_chain);
-            let (mut q, mut v) = (q0.to_vec(), vec![0.0; 7]);
-            let mut stable = true;
             let mut pts = Vec::new();
-            for k in 0..2000 {
-                let step = match law {
-                    "IDFL" => idfl.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
-                    "PID" => pid.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
-                    _ => acm.step(&lbr, &q, &v, &reference, dt).map(<[f64]>::to_vec),
-                };
-                let Ok(tau) = step else {
-                    stable = false;
-                    break;
-                };
-                let Ok(qdd) = forward_dynamics(
-                    &plant_chain,
-                    &mut plant,
-                    &q,
-                    &v,
-                    &tau,
-                    MotorInertia::Include,
-                ) else {
-                    stable = false;
-                    break;
-                };
-                let qdd = qdd.as_slice().to_vec();
-                for i in 0..7 {
-                    v[i] += dt * qdd[i];
-                    q[i] += dt * v[i];
-                }
-                let e = q
-                    .iter()
-                    .zip(&qd)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
-                if !e.is_finite() || e > 100.0 {
-                    stable = false;
-                    break;
-                }
-                let t = (k + 1) as f64 * dt;
-                let _ = writeln!(csv, "{scale},{law},{t},{e}");
-                pts.push((t, e));
-            }
+            let mut q = q0.to_vec();
+            let mut csv_rows = String::new();
+            let stable = run_plant(
+                &plant_chain,
+                &q0,
+                dt,
+                2000,
+                |qq, v| {
+                    let tau = match law {
+                        "IDFL" => idfl.step(&lbr, qq, v, &reference, dt),
+                        "PID" => pid.step(&lbr, qq, v, &reference, dt),
+                        _ => acm.step(&lbr, qq, v, &reference, dt),
+                    };
+                    tau.ok().map(<[f64]>::to_vec)
+                },
+                |k, qq| {
+                    let e = qq
+                        .iter()
+                        .zip(&qd)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                        .sqrt();
+                    let t = (k + 1) as f64 * dt;
+                    let _ = writeln!(csv_rows, "{scale},{law},{t},{e}");
+                    pts.push((t, e));
+                    q.copy_from_slice(qq);
+                },
+            )?;
+            csv.push_str(&csv_rows);
             let wrist = q
                 .iter()
                 .zip(&qd)
