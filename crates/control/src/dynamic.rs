@@ -161,6 +161,25 @@ impl OuterLoop {
         self.integral.copy_from_slice(&self.saved);
     }
 
+    /// Advances `a_q` and the integral, then runs `law` on `a_q`; if the law refuses the step,
+    /// the integral is put back, so a refused step leaves no trace.
+    fn advance(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        r: &JointReference,
+        dt: f64,
+        law: impl FnOnce(&[f64]) -> Result<(), DynamicStepError>,
+    ) -> Result<(), DynamicStepError> {
+        self.save();
+        self.update(q, qd, r, dt);
+        let out = law(&self.a_q);
+        if out.is_err() {
+            self.restore();
+        }
+        out
+    }
+
     /// `a_q` at `(q, qd)`; the integral advances by `dt q_e` (clamped) after it is used.
     fn update(&mut self, q: &[f64], qd: &[f64], r: &JointReference, dt: f64) {
         let g = &self.gains;
@@ -178,13 +197,23 @@ fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// The inputs of a step of a controller made for `n` degrees of freedom: `chain` has `n` of
+/// them, every vector one finite entry per degree of freedom, `dt` finite and positive.
 fn check_inputs(
+    n: usize,
     chain: &SerialChain,
     q: &[f64],
     qd: &[f64],
     r: &JointReference,
     dt: f64,
 ) -> Result<(), DynamicStepError> {
+    if chain.dof() != n {
+        return Err(DynamicStepError::Size(SizeError {
+            argument: "chain dof",
+            expected: n,
+            got: chain.dof(),
+        }));
+    }
     for (name, v) in [
         ("q", q),
         ("qd", qd),
@@ -237,22 +266,16 @@ impl Idfl {
         reference: &JointReference,
         dt: f64,
     ) -> Result<&[f64], DynamicStepError> {
-        check_inputs(chain, q, qd, reference, dt)?;
-        self.outer.save();
-        self.outer.update(q, qd, reference, dt);
-        let t = inverse_dynamics(
-            chain,
-            &mut self.data,
-            q,
-            qd,
-            &self.outer.a_q,
-            MotorInertia::Exclude,
-        )?;
-        if !all_finite(t.as_slice()) {
-            self.outer.restore();
-            return Err(DynamicStepError::Singular);
-        }
-        self.tau.copy_from_slice(t.as_slice());
+        check_inputs(self.tau.len(), chain, q, qd, reference, dt)?;
+        let (data, tau) = (&mut self.data, &mut self.tau);
+        self.outer.advance(q, qd, reference, dt, |a_q| {
+            let t = inverse_dynamics(chain, data, q, qd, a_q, MotorInertia::Exclude)?;
+            if !all_finite(t.as_slice()) {
+                return Err(DynamicStepError::Singular);
+            }
+            tau.copy_from_slice(t.as_slice());
+            Ok(())
+        })?;
         Ok(&self.tau)
     }
 }
@@ -285,17 +308,18 @@ impl PidGravity {
         reference: &JointReference,
         dt: f64,
     ) -> Result<&[f64], DynamicStepError> {
-        check_inputs(chain, q, qd, reference, dt)?;
-        self.outer.save();
-        self.outer.update(q, qd, reference, dt);
-        let g = gravity(chain, &mut self.data, q)?;
-        for i in 0..self.tau.len() {
-            self.tau[i] = self.outer.a_q[i] + g[i];
-        }
-        if !all_finite(&self.tau) {
-            self.outer.restore();
-            return Err(DynamicStepError::Singular);
-        }
+        check_inputs(self.tau.len(), chain, q, qd, reference, dt)?;
+        let (data, tau) = (&mut self.data, &mut self.tau);
+        self.outer.advance(q, qd, reference, dt, |a_q| {
+            let g = gravity(chain, data, q)?;
+            for i in 0..tau.len() {
+                tau[i] = a_q[i] + g[i];
+            }
+            if !all_finite(tau) {
+                return Err(DynamicStepError::Singular);
+            }
+            Ok(())
+        })?;
         Ok(&self.tau)
     }
 }
@@ -441,7 +465,7 @@ impl Adaptive {
         reference: &JointReference,
         dt: f64,
     ) -> Result<&[f64], DynamicStepError> {
-        check_inputs(chain, q, qd, reference, dt)?;
+        check_inputs(self.tau.len(), chain, q, qd, reference, dt)?;
         let n = q.len();
         let alpha = self.params.alpha;
         for i in 0..n {

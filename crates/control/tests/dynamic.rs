@@ -8,7 +8,8 @@ mod common;
 use core::f64::consts::PI;
 
 use control::dynamic::{
-    Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
+    Adaptive, AdaptiveKind, AdaptiveParams, DynamicStepError, Idfl, JointGains, JointReference,
+    PidGravity,
 };
 use model::dynamics::{forward_dynamics, mass_matrix_condition_number};
 use model::{ChainData, MotorInertia, Robot, SerialChain};
@@ -227,5 +228,74 @@ fn acd_improves_the_conditioning_at_every_step() {
     assert!(
         inside_since.is_some_and(|k| k < 2000),
         "entered the region at {inside_since:?}"
+    );
+}
+
+type StepResult = Result<Vec<f64>, DynamicStepError>;
+
+/// Steps a controller made for the LBR4+ once with a 6-dof chain, which must be refused naming
+/// the chain, then checks the next steps equal those of a fresh controller, exactly.
+fn refused_without_trace<C>(
+    name: &str,
+    make: impl Fn() -> C,
+    step: impl Fn(&mut C, &SerialChain, &[f64], &[f64], &JointReference) -> StepResult,
+) {
+    let chain = lbr();
+    let locked = chain.with_locked(&[(6, 0.0)]).unwrap();
+    let (q6, z6, z7, qd) = ([0.1; 6], [0.0; 6], [0.0; 7], [0.01; 7]);
+    let wrong = JointReference {
+        q: &q6,
+        qd: &z6,
+        qdd: &z6,
+    };
+    let reference = JointReference {
+        q: &QD,
+        qd: &z7,
+        qdd: &z7,
+    };
+    let (mut refused, mut fresh) = (make(), make());
+    match step(&mut refused, &locked, &q6, &z6, &wrong) {
+        Err(DynamicStepError::Size(s)) => {
+            assert_eq!(
+                (s.argument, s.expected, s.got),
+                ("chain dof", 7, 6),
+                "{name}"
+            );
+        }
+        other => panic!("{name}: {other:?}"),
+    }
+    for _ in 0..3 {
+        let a = step(&mut refused, &chain, &Q0, &qd, &reference).unwrap();
+        let b = step(&mut fresh, &chain, &Q0, &qd, &reference).unwrap();
+        assert_eq!(a, b, "{name}");
+    }
+}
+
+#[test]
+fn a_step_with_a_chain_of_another_size_is_refused_and_leaves_no_trace() {
+    let chain = lbr();
+    let dt = 0.005;
+    let g = JointGains::uniform(7, 9.0, 6.0, 2.0, 1.0); // an integral term that would show
+    refused_without_trace(
+        "IDFL",
+        || Idfl::new(g.clone(), &chain).unwrap(),
+        |c, ch, q, qd, r| c.step(ch, q, qd, r, dt).map(<[f64]>::to_vec),
+    );
+    refused_without_trace(
+        "PID",
+        || PidGravity::new(g.clone(), &chain).unwrap(),
+        |c, ch, q, qd, r| c.step(ch, q, qd, r, dt).map(<[f64]>::to_vec),
+    );
+    let params = AdaptiveParams {
+        gains: g.clone(),
+        alpha: 1.5,
+        rates: vec![0.15; 7],
+        initial: A0.to_vec(),
+        kind: AdaptiveKind::Acm { beta: 0.015 },
+    };
+    refused_without_trace(
+        "ACM",
+        || Adaptive::new(params.clone(), &chain).unwrap(),
+        |c, ch, q, qd, r| c.step(ch, q, qd, r, dt).map(<[f64]>::to_vec),
     );
 }

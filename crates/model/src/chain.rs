@@ -360,6 +360,25 @@ impl SerialChain {
         self.active.iter().map(|&i| self.params.motor_inertia[i])
     }
 
+    /// `data` was made for a chain of this shape (joint count and degrees of freedom), and `q`
+    /// has one entry per degree of freedom: the first check of every algorithm, before it
+    /// writes anything.
+    pub(crate) fn check_q(&self, data: &ChainData, q: &[f64]) -> Result<(), SizeError> {
+        for (argument, expected, got) in [
+            ("data joints", self.joint_count(), data.q.len()),
+            ("data dof", self.dof(), data.tau.len()),
+        ] {
+            if got != expected {
+                return Err(SizeError {
+                    argument,
+                    expected,
+                    got,
+                });
+            }
+        }
+        self.check("q", q)
+    }
+
     pub(crate) fn check(&self, argument: &'static str, v: &[f64]) -> Result<(), SizeError> {
         if v.len() == self.dof() {
             Ok(())

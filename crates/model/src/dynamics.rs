@@ -101,7 +101,7 @@ fn rnea_full(chain: &SerialChain, data: &mut ChainData, with_gravity: bool) {
 }
 
 fn prepare(chain: &SerialChain, data: &mut ChainData, q: &[f64]) -> Result<(), SizeError> {
-    chain.check("q", q)?;
+    chain.check_q(data, q)?;
     expand(chain, q, &mut data.q, true);
     frames_at_full_q(chain, data);
     body_inertias(chain, data);
@@ -144,7 +144,7 @@ pub fn gravity<'d>(
     data: &'d mut ChainData,
     q: &[f64],
 ) -> Result<&'d DVector<f64>, SizeError> {
-    chain.check("q", q)?;
+    chain.check_q(data, q)?;
     expand(chain, q, &mut data.q, true);
     frames_at_full_q(chain, data);
     let g = chain.gravity();

@@ -82,7 +82,7 @@ pub fn forward_kinematics<'d>(
     data: &'d mut ChainData,
     q: &[f64],
 ) -> Result<&'d UnitDualQuat, SizeError> {
-    chain.check("q", q)?;
+    chain.check_q(data, q)?;
     expand(chain, q, &mut data.q, true);
     frames_at_full_q(chain, data);
     Ok(&data.ee)
@@ -157,5 +157,5 @@ pub fn geometric_jacobian<'d>(
 #[must_use]
 pub fn dh_frame(chain: &SerialChain, data: &ChainData, i: usize) -> Option<UnitDualQuat> {
     let jt = chain.joints.get(i)?;
-    Some(data.frames[i + 1] * jt.post)
+    Some(*data.frames.get(i + 1)? * jt.post)
 }

@@ -343,3 +343,66 @@ fn squeezing_an_object_is_internal_and_pushing_it_is_external() {
         + Vec3::new(0.2, 0.1, 0.8).cross(&Vec3::new(5.0, 0.0, 0.0));
     assert!((ext.dual - expected).norm() < 1e-13);
 }
+
+/// A two-joint planar arm, to pair with data of the seven-joint ones.
+fn two_joint_arm() -> SerialChain {
+    let text = r#"
+name = "two joints"
+[kinematics]
+convention = "modified"
+theta = [0.0, 0.0]
+d = [0.0, 0.0]
+a = [0.0, 0.5]
+alpha_deg = [0.0, 0.0]
+[dynamics]
+mass = [1.0, 1.0]
+com = [[0.25, 0.0, 0.0], [0.25, 0.0, 0.0]]
+inertia = [
+  [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]],
+  [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.01]],
+]
+motor_inertia = [0.0, 0.0]
+[limits]
+position_min_deg = [-170.0, -170.0]
+position_max_deg = [170.0, 170.0]
+velocity_deg = [100.0, 100.0]
+torque = [10.0, 10.0]
+"#;
+    let mut src = common::Strings(vec![("two.toml", text.to_string())]);
+    match model::description::load(&mut src, "two.toml")
+        .unwrap()
+        .robot
+    {
+        Robot::Serial(c) => c,
+        Robot::BimanualMobile(_) => panic!(),
+    }
+}
+
+#[test]
+fn data_made_for_another_chain_is_refused_not_indexed() {
+    let full = arm("lbr4plus.toml");
+    let locked = full.with_locked(&[(6, 0.0)]).unwrap();
+    let two = two_joint_arm();
+    let (q7, q6, q2) = ([0.1; 7], [0.1; 6], [0.1; 2]);
+    // data with the right joint count but another number of degrees of freedom
+    let mut d_locked = ChainData::new(&locked);
+    let e = pose_jacobian(&full, &mut d_locked, &q7).unwrap_err();
+    assert_eq!((e.argument, e.expected, e.got), ("data dof", 7, 6));
+    let e =
+        inverse_dynamics(&full, &mut d_locked, &q7, &q7, &q7, MotorInertia::Exclude).unwrap_err();
+    assert_eq!(e.argument, "data dof");
+    let mut d_full = ChainData::new(&full);
+    let e = model::dynamics::gravity(&locked, &mut d_full, &q6).unwrap_err();
+    assert_eq!((e.argument, e.expected, e.got), ("data dof", 6, 7));
+    // data for a chain with another joint count, in either direction
+    let mut d_two = ChainData::new(&two);
+    let e = forward_kinematics(&full, &mut d_two, &q7).unwrap_err();
+    assert_eq!((e.argument, e.expected, e.got), ("data joints", 7, 2));
+    let e = mass_matrix(&two, &mut d_full, &q2, MotorInertia::Exclude).unwrap_err();
+    assert_eq!((e.argument, e.expected, e.got), ("data joints", 2, 7));
+    assert!(pose_jacobian_derivative(&full, &mut d_two, &q7, &q7).is_err());
+    assert!(model::kinematics::dh_frame(&full, &d_two, 5).is_none());
+    // each data still works for its own chain afterwards
+    assert!(pose_jacobian(&locked, &mut d_locked, &q6).is_ok());
+    assert!(mass_matrix(&two, &mut d_two, &q2, MotorInertia::Exclude).is_ok());
+}
