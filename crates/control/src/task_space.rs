@@ -104,6 +104,27 @@ fn inputs_ok(
 }
 
 /// `int vec8 x_e` advanced by `dt`, each coefficient clamped (anti-windup).
+/// The pose error `x_e = vec8(x - x_d)` and its rate `dx_e = J qd - vec8(dx_d)`, both in
+/// `vec8` coordinates, as the task-space laws (4.57)-(4.62) use them.
+fn pose_errors(data: &ChainData, qd: &[f64], reference: &PoseTrajectory) -> ([f64; 8], [f64; 8]) {
+    let j = data.jacobian();
+    let (x, xd, dxd) = (
+        data.end_effector().vec8(),
+        reference.x.vec8(),
+        reference.dx.vec8(),
+    );
+    let (mut x_e, mut dx_e) = ([0.0; 8], [0.0; 8]);
+    for r in 0..8 {
+        let mut v = 0.0;
+        for (c, qd_c) in qd.iter().enumerate() {
+            v += j[(r, c)] * qd_c;
+        }
+        x_e[r] = x[r] - xd[r];
+        dx_e[r] = v - dxd[r];
+    }
+    (x_e, dx_e)
+}
+
 fn advanced_integral(integral: &[f64; 8], x_e: &[f64; 8], limits: &[f64; 8], dt: f64) -> [f64; 8] {
     let mut out = *integral;
     for r in 0..8 {
@@ -141,22 +162,15 @@ impl TaskSpaceController {
         let n = chain.dof();
         inputs_ok(q, qd, reference, dt)?;
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
+        let (x_e, dx_e) = pose_errors(&self.data, qd, reference);
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
-        let x = self.data.end_effector().vec8();
-        let (xd, dxd, ddxd) = (
-            reference.x.vec8(),
-            reference.dx.vec8(),
-            reference.ddx.vec8(),
-        );
-        let (mut x_e, mut dx_e, mut feed) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+        let ddxd = reference.ddx.vec8();
+        let mut feed = [0.0; 8];
         for r in 0..8 {
-            let (mut v, mut a) = (0.0, 0.0);
+            let mut a = 0.0;
             for c in 0..n {
-                v += j[(r, c)] * qd[c];
                 a += jd[(r, c)] * qd[c];
             }
-            x_e[r] = x[r] - xd[r];
-            dx_e[r] = v - dxd[r];
             // TIDFL linearizes with dJ qd (4.58); TPID has no such term (4.60)
             feed[r] = match self.law {
                 TaskLaw::Tidfl => ddxd[r] - a,
@@ -258,18 +272,11 @@ impl TaskAdaptive {
         let n = chain.dof();
         inputs_ok(q, qd, reference, dt)?;
         pose_jacobian_derivative(chain, &mut self.data, q, qd)?;
+        let (x_e, dx_e) = pose_errors(&self.data, qd, reference);
         let (j, jd) = (self.data.jacobian(), self.data.jacobian_dot());
-        let x = self.data.end_effector().vec8();
-        let (xd, dxd, ddxd) = (
-            reference.x.vec8(),
-            reference.dx.vec8(),
-            reference.ddx.vec8(),
-        );
-        let (mut x_e, mut dx_e, mut dx_r) = ([0.0; 8], [0.0; 8], [0.0; 8]);
+        let (dxd, ddxd) = (reference.dx.vec8(), reference.ddx.vec8());
+        let mut dx_r = [0.0; 8];
         for r in 0..8 {
-            let v: f64 = (0..n).map(|c| j[(r, c)] * qd[c]).sum();
-            x_e[r] = x[r] - xd[r];
-            dx_e[r] = v - dxd[r];
             dx_r[r] = dxd[r] - self.alpha * x_e[r];
         }
         let integral = advanced_integral(&self.integral, &x_e, &self.gains.integral_limits, dt);
