@@ -9,6 +9,8 @@
 //! (a carried 0.74 kg object, the whole loop: ACLog, the second-order kinematic controller, the
 //! position-actuated LWR4+). The others come with issue 5.
 
+use core::f64::consts::PI;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -430,18 +432,26 @@ fn run_plant(
     Ok(true)
 }
 
+/// The joint-space setting of 5.2 (E2, E3): the LBR4+ starts at `q0` ...
+const JOINT_START: [f64; 7] = [0.0, PI / 6.0, 0.0, -5.0 * PI / 9.0, 0.0, 0.0, 0.0];
+/// ... and is sent to `q_d`.
+const JOINT_GOAL: [f64; 7] = [0.0, PI / 2.0, -PI / 2.0, -5.0 * PI / 9.0, 0.0, 0.0, 0.0];
+
+/// The plant of 5.2: `chain` with its reflected motor inertias `Mm` (3.53) times `scale`.
+fn with_motor_inertia_scaled(chain: &SerialChain, scale: f64) -> Result<SerialChain, CliError> {
+    let mut params = chain.params().clone();
+    params.motor_inertia.iter_mut().for_each(|m| *m *= scale);
+    SerialChain::new(params).map_err(|e| CliError::Input(e.to_string()))
+}
+
 /// E2 (5.2.1-5.2.2): AC against ACM on E3's motion (KP 9, KD 6, alpha 1.5, L 0.15), beta 1e-3,
 /// a(0) = 0.05 each, for T = 0.05, 0.025, 0.01 and 0.005 s over 50 s, the plant `M + 2 Mm` (E3
 /// shows the assumed `Mm` is too small for the largest steps): the lowest estimate of each.
 fn e2(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
     use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
     let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
-    let pi = core::f64::consts::PI;
-    let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
-    let qd = [0.0, pi / 2.0, -pi / 2.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
-    let mut params = lbr.params().clone();
-    params.motor_inertia.iter_mut().for_each(|m| *m *= 2.0);
-    let plant_chain = SerialChain::new(params).map_err(|e| CliError::Input(e.to_string()))?;
+    let (q0, qd) = (JOINT_START, JOINT_GOAL);
+    let plant_chain = with_motor_inertia_scaled(&lbr, 2.0)?;
     let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
     let bad = |e: control::ParamError| CliError::Input(e.to_string());
     let zeros = [0.0; 7];
@@ -534,9 +544,7 @@ fn e3(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
         Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
     };
     let lbr = load_chain(&args.robots, "lbr4plus.toml")?;
-    let pi = core::f64::consts::PI;
-    let q0 = [0.0, pi / 6.0, 0.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
-    let qd = [0.0, pi / 2.0, -pi / 2.0, -5.0 * pi / 9.0, 0.0, 0.0, 0.0];
+    let (q0, qd) = (JOINT_START, JOINT_GOAL);
     let a0 = vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02];
     let dt = 0.025;
     let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
@@ -551,9 +559,7 @@ fn e3(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
     let mut curves: Curves = Vec::new();
     let mut summary = serde_json::Map::new();
     for scale in [1.0, 2.0, 4.0, 8.0] {
-        let mut params = lbr.params().clone();
-        params.motor_inertia.iter_mut().for_each(|m| *m *= scale);
-        let plant_chain = SerialChain::new(params).map_err(|e| CliError::Input(e.to_string()))?;
+        let plant_chain = with_motor_inertia_scaled(&lbr, scale)?;
         let mut by_law = serde_json::Map::new();
         for law in ["IDFL", "PID", "ACM"] {
             let mut idfl = Idfl::new(gains.clone(), &lbr).map_err(bad)?;
