@@ -6,7 +6,9 @@
 //! As in Pinocchio, a model (what the robot is: [`SerialChain`]) is immutable and separate from
 //! its data (all working memory: [`ChainData`]), allocated once from the model. Each algorithm
 //! is a free function over both that writes its result into the data and returns a reference to
-//! it; none allocates.
+//! it; none allocates. Data made for a chain of another shape (joint count, degrees of
+//! freedom) is refused with a [`SizeError`] naming `data joints` or `data dof`, before anything
+//! is written.
 
 mod chain;
 mod spatial;
