@@ -32,7 +32,7 @@ fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// A configuration for this test: the shipped one, in lockstep, under its own cell name, with
+/// A configuration for this test: the shipped one, in lockstep over shared memory, under its own cell name, with
 /// a short reference horizon and no deadband or noise, so that numbers are exact.
 fn config(name: &str) -> PathBuf {
     let text = std::fs::read_to_string(repo().join("config/cell.toml")).unwrap();
@@ -40,6 +40,9 @@ fn config(name: &str) -> PathBuf {
     let text = text
         .replace("name = \"lwr\"", &format!("name = \"{name}\""))
         .replace("lockstep = false", "lockstep = true")
+        // lockstep steps the simulator through the bus
+        .replace("link = \"fri\"", "link = \"shm\"")
+        .replace("sensor = \"netft\"", "sensor = \"shm\"")
         .replace("reference_horizon_s = 0.01", "reference_horizon_s = 0.0015")
         .replace(
             "robot = \"robots/lwr4plus.toml\"",

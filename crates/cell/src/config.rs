@@ -5,6 +5,8 @@
 //! Loaded and validated once, before anything starts: an error names the file, the line and
 //! the reason, and nothing is half-applied (a loader returns a whole [`CellConfig`] or an error).
 
+use std::net::SocketAddr;
+
 use serde::Deserialize;
 
 use crate::admittance::AdmittanceLaw;
@@ -61,6 +63,30 @@ impl RtSettings {
     }
 }
 
+/// How the servo reaches the robot (`cell.link`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Link {
+    /// KUKA FRI over UDP ([`FriSection`]): the LWR4+'s controller cabinet, or the simulator's
+    /// cabinet on the same wire protocol (`cell.simulated`).
+    Fri,
+    /// The cell's shared-memory topics (`JointMeasurement` / `JointCommand`): the simulator
+    /// only. `"sim"` is its earlier name.
+    #[serde(alias = "sim")]
+    Shm,
+}
+
+/// Where the wrist wrench comes from (`cell.sensor`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SensorLink {
+    /// The ATI Net F/T box's RDT stream over UDP ([`NetFtSection`]): the real box, or the
+    /// simulator serving the simulated sensor the same way.
+    Netft,
+    /// The `FtSample` topic, published by the simulator itself.
+    Shm,
+}
+
 /// `[cell]`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,18 +95,87 @@ pub struct CellSection {
     pub name: String,
     /// The robot description (relative to the configuration file's folder, or absolute).
     pub robot: String,
-    /// Where the robot is: `"sim"` (the simulated robot over the bus) or `"fri"` (the LWR4+
-    /// over FRI, issue 8).
+    /// How the servo reaches the robot: `"fri"` or `"shm"` (`"sim"`, the earlier name).
     #[serde(default = "default_link")]
-    pub link: String,
+    pub link: Link,
+    /// Where the wrist wrench comes from: `"netft"` or `"shm"`.
+    #[serde(default = "default_sensor")]
+    pub sensor: SensorLink,
+    /// True: the simulator process is the robot and the sensor of this cell (it serves the
+    /// FRI and RDT endpoints of `[fri]` and `[netft]`, or the shared-memory topics), and needs
+    /// a `[sim]` table. A configuration for the real robot says `false`.
+    #[serde(default = "default_true")]
+    pub simulated: bool,
     /// Lockstep: the simulator steps once per servo command and every loop runs on the
-    /// simulator's clock, as fast as it can (deterministic; for tests). Only with `link = "sim"`.
+    /// simulator's clock, as fast as it can (deterministic; for tests). Only with
+    /// `link = "shm"` and `sensor = "shm"`.
     #[serde(default)]
     pub lockstep: bool,
 }
 
-fn default_link() -> String {
-    "sim".to_string()
+fn default_link() -> Link {
+    Link::Shm
+}
+
+fn default_sensor() -> SensorLink {
+    SensorLink::Shm
+}
+
+fn default_true() -> bool {
+    true
+}
+
+/// `[fri]`: the servo's side of FRI (the remote) and the cabinet it talks to. The cycle is the
+/// servo's period (`servo.rate_hz` 1000, 500 or 200: FRI's 1, 2 or 5 ms).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FriSection {
+    /// The address the servo binds: one interface (not 0.0.0.0), and its port.
+    pub local: String,
+    /// The cabinet's address and source port; datagrams from anywhere else are dropped and
+    /// counted. The simulator binds it when `cell.simulated`.
+    pub cabinet: String,
+    /// A measurement arriving more than this many cycles after the previous one counts late.
+    #[serde(default = "default_late_factor")]
+    pub late_factor: f64,
+    /// After a drop from CMD to MON, the servo asks for CMD again once the connection's quality
+    /// has been PERFECT for this long (s).
+    #[serde(default = "default_rearm")]
+    pub rearm_after_s: f64,
+}
+
+fn default_late_factor() -> f64 {
+    1.5
+}
+
+fn default_rearm() -> f64 {
+    1.0
+}
+
+/// `[netft]`: the ATI Net F/T box's RDT stream.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetFtSection {
+    /// The address the driver binds: one interface (not 0.0.0.0), and its port.
+    pub local: String,
+    /// The box's address and RDT port (49152 on a real box); records from anywhere else are
+    /// dropped and counted. The simulator binds it when `cell.simulated`.
+    pub sensor: String,
+    /// The box's counts per N (its calibration page; 1000000 on a Mini45 SI-290-10 box).
+    pub counts_per_force: f64,
+    /// The box's counts per N m.
+    pub counts_per_torque: f64,
+    /// The records per second the simulator serves (the box's RDT output rate).
+    #[serde(default = "default_rdt_rate")]
+    pub rate_hz: f64,
+    /// Ask the box for its own software bias when the driver starts (beside the pipeline's
+    /// tare, which accounts for the tool's weight; off by default).
+    #[serde(default)]
+    pub bias_at_start: bool,
+}
+
+fn default_rdt_rate() -> f64 {
+    1000.0
 }
 
 /// `[servo]`.
@@ -269,9 +364,15 @@ pub struct CellConfig {
     /// `[supervisor]`.
     #[serde(default)]
     pub supervisor: SupervisorSection,
-    /// `[sim]` (needed when `cell.link = "sim"`).
+    /// `[sim]` (needed when `cell.simulated`).
     #[serde(default)]
     pub sim: Option<SimSection>,
+    /// `[fri]` (needed when `cell.link = "fri"`).
+    #[serde(default)]
+    pub fri: Option<FriSection>,
+    /// `[netft]` (needed when `cell.sensor = "netft"`).
+    #[serde(default)]
+    pub netft: Option<NetFtSection>,
 }
 
 /// Why a configuration was refused: the file, the line (1-based, 0 when unknown) and the
@@ -297,6 +398,23 @@ impl core::fmt::Display for ConfigError {
 }
 
 impl std::error::Error for ConfigError {}
+
+/// `"address:port"`: one interface (not 0.0.0.0 or ::) and, unless `local`, a port.
+fn parse_addr(text: &str, local: bool) -> Result<SocketAddr, String> {
+    let a: SocketAddr = text
+        .parse()
+        .map_err(|_| format!("\"{text}\" is not an address:port such as \"127.0.0.1:49938\""))?;
+    if a.ip().is_unspecified() {
+        return Err(format!(
+            "\"{text}\": name one interface's address, not {}",
+            a.ip()
+        ));
+    }
+    if !local && a.port() == 0 {
+        return Err(format!("\"{text}\": the peer's port must be given"));
+    }
+    Ok(a)
+}
 
 /// The 1-based line of byte `offset` in `text`.
 fn line_at(text: &str, offset: usize) -> usize {
@@ -372,64 +490,89 @@ impl CellConfig {
                 format!("\"{name}\" must be 1 to 32 characters of a-z, 0-9, _ and -"),
             ));
         }
-        match self.cell.link.as_str() {
-            "sim" => {
-                let Some(sim) = &self.sim else {
-                    return Err(fail(
-                        "cell",
-                        "link",
-                        "\"sim\" needs a [sim] table (at least q0)".into(),
-                    ));
-                };
-                if sim.q0.iter().any(|v| !v.is_finite()) {
-                    return Err(fail(
-                        "sim",
-                        "q0",
-                        "every joint must be a finite number".into(),
-                    ));
-                }
-                if !(sim.lag_s.is_finite() && sim.lag_s >= 0.0) {
-                    return Err(fail(
-                        "sim",
-                        "lag_s",
-                        format!("{} must be >= 0 s", sim.lag_s),
-                    ));
-                }
-                if !(sim.tool_mass.is_finite() && sim.tool_mass >= 0.0) {
-                    return Err(fail("sim", "tool_mass", "must be >= 0 kg".into()));
-                }
-                for (key, v) in [
-                    ("noise_std", &sim.noise_std),
-                    ("resolution", &sim.resolution),
-                ] {
-                    if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
-                        return Err(fail("sim", key, "every channel must be >= 0".into()));
-                    }
-                }
-                if sim.bias.iter().chain(&sim.tool_com).any(|x| !x.is_finite()) {
-                    return Err(fail("sim", "bias", "must be finite".into()));
-                }
-            }
-            "fri" => {
-                if self.cell.lockstep {
-                    return Err(fail(
-                        "cell",
-                        "lockstep",
-                        "lockstep needs the simulator (link = \"sim\")".into(),
-                    ));
-                }
+        if let (true, Some(sim)) = (self.cell.simulated, &self.sim) {
+            if sim.q0.iter().any(|v| !v.is_finite()) {
                 return Err(fail(
-                    "cell",
-                    "link",
-                    "\"fri\" (the LWR4+ over FRI) is not available in this version; use \"sim\""
-                        .into(),
+                    "sim",
+                    "q0",
+                    "every joint must be a finite number".into(),
                 ));
             }
-            other => {
+            if !(sim.lag_s.is_finite() && sim.lag_s >= 0.0) {
                 return Err(fail(
-                    "cell",
-                    "link",
-                    format!("\"{other}\" is not a link; expected \"sim\" or \"fri\""),
+                    "sim",
+                    "lag_s",
+                    format!("{} must be >= 0 s", sim.lag_s),
+                ));
+            }
+            if !(sim.tool_mass.is_finite() && sim.tool_mass >= 0.0) {
+                return Err(fail("sim", "tool_mass", "must be >= 0 kg".into()));
+            }
+            for (key, v) in [
+                ("noise_std", &sim.noise_std),
+                ("resolution", &sim.resolution),
+            ] {
+                if v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+                    return Err(fail("sim", key, "every channel must be >= 0".into()));
+                }
+            }
+            if sim.bias.iter().chain(&sim.tool_com).any(|x| !x.is_finite()) {
+                return Err(fail("sim", "bias", "must be finite".into()));
+            }
+        }
+        if let Err((table, key, reason)) = self.check_links() {
+            return Err(fail(table, key, reason));
+        }
+        if let (Link::Fri, Some(fri)) = (self.cell.link, &self.fri) {
+            for (key, v) in [("local", &fri.local), ("cabinet", &fri.cabinet)] {
+                parse_addr(v, key == "local").map_err(|r| fail("fri", key, r))?;
+            }
+            if !(fri.late_factor.is_finite() && fri.late_factor >= 1.0) {
+                return Err(fail(
+                    "fri",
+                    "late_factor",
+                    format!("{} must be >= 1 (cycles)", fri.late_factor),
+                ));
+            }
+            if !(fri.rearm_after_s.is_finite() && fri.rearm_after_s >= 0.0) {
+                return Err(fail(
+                    "fri",
+                    "rearm_after_s",
+                    format!("{} must be >= 0 s", fri.rearm_after_s),
+                ));
+            }
+            if ![1000.0, 500.0, 200.0].contains(&self.servo.rate_hz) {
+                return Err(fail(
+                    "servo",
+                    "rate_hz",
+                    format!(
+                        "{} Hz: over FRI the servo runs at the cabinet's cycle, 1000, 500 or 200 Hz \
+                         (1, 2 or 5 ms)",
+                        self.servo.rate_hz
+                    ),
+                ));
+            }
+        }
+        if let (SensorLink::Netft, Some(n)) = (self.cell.sensor, &self.netft) {
+            for (key, v) in [("local", &n.local), ("sensor", &n.sensor)] {
+                parse_addr(v, key == "local").map_err(|r| fail("netft", key, r))?;
+            }
+            for (key, v) in [
+                ("counts_per_force", n.counts_per_force),
+                ("counts_per_torque", n.counts_per_torque),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(fail("netft", key, format!("{v} must be > 0 (counts)")));
+                }
+            }
+            if !(n.rate_hz.is_finite() && n.rate_hz > 0.0 && n.rate_hz <= 7000.0) {
+                return Err(fail(
+                    "netft",
+                    "rate_hz",
+                    format!(
+                        "{} must be in (0, 7000] Hz (the box's RDT rates)",
+                        n.rate_hz
+                    ),
                 ));
             }
         }
@@ -530,6 +673,79 @@ impl CellConfig {
                 .map_err(|e| fail(table, "priority", e.to_string()))?;
         }
         Ok(())
+    }
+
+    /// The links and the simulator agree (also after command-line overrides such as
+    /// `--lockstep` and `--sim`): `Err((table, key, reason))`.
+    pub fn check_links(&self) -> Result<(), (&'static str, &'static str, String)> {
+        let c = &self.cell;
+        if c.simulated && self.sim.is_none() {
+            return Err((
+                "cell",
+                "simulated",
+                "true needs a [sim] table (at least q0); a configuration for the real robot says \
+                 simulated = false"
+                    .into(),
+            ));
+        }
+        if c.link == Link::Shm && !c.simulated {
+            return Err((
+                "cell",
+                "link",
+                "\"shm\" is the simulator's link; the real robot is reached over \"fri\"".into(),
+            ));
+        }
+        if c.sensor == SensorLink::Shm && !c.simulated {
+            return Err((
+                "cell",
+                "sensor",
+                "\"shm\" is the simulator's sensor; the real one is read over \"netft\"".into(),
+            ));
+        }
+        if c.lockstep && (c.link != Link::Shm || c.sensor != SensorLink::Shm) {
+            return Err((
+                "cell",
+                "lockstep",
+                "lockstep steps the simulator through the bus: it needs link = \"shm\" and \
+                 sensor = \"shm\""
+                    .into(),
+            ));
+        }
+        if c.link == Link::Fri && self.fri.is_none() {
+            return Err((
+                "cell",
+                "link",
+                "\"fri\" needs a [fri] table (local, cabinet)".into(),
+            ));
+        }
+        if c.sensor == SensorLink::Netft && self.netft.is_none() {
+            return Err((
+                "cell",
+                "sensor",
+                "\"netft\" needs a [netft] table (local, sensor, counts_per_force, \
+                 counts_per_torque)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The FRI addresses `(local, cabinet)`, validated.
+    pub fn fri_addresses(&self) -> Result<(SocketAddr, SocketAddr), String> {
+        let f = self.fri.as_ref().ok_or("no [fri] table")?;
+        Ok((
+            parse_addr(&f.local, true).map_err(|e| format!("fri.local: {e}"))?,
+            parse_addr(&f.cabinet, false).map_err(|e| format!("fri.cabinet: {e}"))?,
+        ))
+    }
+
+    /// The Net F/T addresses `(local, sensor)`, validated.
+    pub fn netft_addresses(&self) -> Result<(SocketAddr, SocketAddr), String> {
+        let f = self.netft.as_ref().ok_or("no [netft] table")?;
+        Ok((
+            parse_addr(&f.local, true).map_err(|e| format!("netft.local: {e}"))?,
+            parse_addr(&f.sensor, false).map_err(|e| format!("netft.sensor: {e}"))?,
+        ))
     }
 
     /// A path of the configuration (`robot`, `wrench`) resolved against the folder of the

@@ -24,10 +24,13 @@ pub struct Children {
 }
 
 impl Children {
-    /// Starts every process of the cell from `config_path`, with `extra` arguments.
+    /// Starts every process of the cell from `config_path`, with `extra` arguments: the
+    /// simulator only when `simulated` (on the real robot the cabinet and the sensor box are
+    /// the other ends of the links).
     pub fn start(
         config_path: &str,
         cell_name: &str,
+        simulated: bool,
         extra: &[String],
     ) -> Result<Children, RuntimeError> {
         let exe = dqcell_executable()?;
@@ -45,6 +48,9 @@ impl Children {
             cell_name: cell_name.to_string(),
         };
         for role in START_ORDER {
+            if role == "sim" && !simulated {
+                continue;
+            }
             // each child in its own process group: a Ctrl-C at the terminal reaches the launcher
             // only, which then stops the children in order
             let child = Command::new(&exe)
@@ -215,7 +221,8 @@ pub fn up(
     extra: &[String],
     stop: &AtomicBool,
 ) -> Result<(), RuntimeError> {
-    let mut children = Children::start(config_path, &config.cell.name, extra)?;
+    let mut children =
+        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
     let mut watch = Watch::open(&config.cell.name)?;
     let started = Instant::now();
     let mut last_print = Instant::now();
@@ -335,7 +342,8 @@ pub fn demo(
     stop: &AtomicBool,
     deadband_offset: f64,
 ) -> Result<DemoSummary, RuntimeError> {
-    let mut children = Children::start(config_path, &config.cell.name, extra)?;
+    let mut children =
+        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
     let mut watch = Watch::open(&config.cell.name)?;
     let e = |e: &dyn std::fmt::Display| RuntimeError(format!("demo: {e}"));
     let mut push = watch.cell().publisher::<SimPush>().map_err(|x| e(&x))?;

@@ -11,12 +11,15 @@
 //! - [`supervisor::SupervisorCore`]: heartbeats, freshness and finiteness; holds the cell when a
 //!   process is missing or a value is not finite;
 //! - [`sim_robot::SimRobot`]: the simulated LWR4+ and its wrist F/T sensor, driven by the servo's
-//!   commands.
+//!   commands;
+//! - [`link`]: the robot and sensor links over their wire protocols (KUKA FRI, ATI Net F/T RDT):
+//!   the servo's FRI side, the simulator's cabinet arm and sensor, the admittance's sensor thread.
 
 pub mod admittance;
 pub mod config;
 pub mod goal;
 pub mod launcher;
+pub mod link;
 pub mod runtime;
 pub mod servo;
 pub mod sim_robot;

@@ -30,13 +30,17 @@ use sim::{Environment, FtSensorParams};
 use wrench::{RawSample, WrenchConfig, WrenchParams, WrenchPipeline};
 
 use crate::admittance::{AdmittanceCore, AdmittanceCycle};
-use crate::config::CellConfig;
+use crate::config::{CellConfig, Link, SensorLink};
+use crate::link::{FriServo, LatestWrench, SimCabinetArm};
 use crate::servo::{ServoCore, ServoInput, ServoMode};
 use crate::sim_robot::SimRobot;
 use crate::supervisor::{HoldReason, SupervisorCore, Verdict};
 
 /// How long a lockstep peer is waited for before it counts as absent for the cycle.
 pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(50);
+/// How long the servo waits for an FRI measurement before it counts the cycle as missing
+/// (several cabinet cycles; the heartbeat goes on meanwhile).
+pub const FRI_RECEIVE_TIMEOUT: Duration = Duration::from_millis(20);
 /// How often a process sends its heartbeat (wall time).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(10);
 
@@ -89,8 +93,12 @@ pub fn load_wrench_config(
     let text = tri!(std::fs::read_to_string(&file), &file);
     let mut cfg: WrenchConfig =
         toml::from_str(&text).map_err(|e| RuntimeError(format!("{file}: {}", e.message())))?;
-    // the pipeline's clock is the sensor's rate: one sample per servo period here
-    cfg.sample_rate_hz = config.servo.rate_hz;
+    // the pipeline's clock is the sensor's rate: the RDT stream's, or one sample per servo
+    // period from the simulator's topic
+    cfg.sample_rate_hz = match (&config.cell.sensor, &config.netft) {
+        (SensorLink::Netft, Some(n)) => n.rate_hz,
+        _ => config.servo.rate_hz,
+    };
     Ok(cfg)
 }
 
@@ -223,6 +231,165 @@ fn prepare_rt(config: &rt::LoopConfig, what: &str) -> Result<(), RuntimeError> {
     }
 }
 
+fn apply_pushes(robot: &mut SimRobot, pushes: &mut bus::Subscriber<SimPush>) {
+    let _ = pushes.for_each(|p| {
+        let w = PureDualQuat::new(
+            Vec3::new(p.wrench[0], p.wrench[1], p.wrench[2]),
+            Vec3::new(p.wrench[3], p.wrench[4], p.wrench[5]),
+        );
+        if let Err(e) = robot.push(w, p.duration_s) {
+            eprintln!("sim: {e}");
+        }
+    });
+}
+
+/// Where the simulator's wrist sensor goes: the `FtSample` topic, or an RDT stream on
+/// `netft.sensor` as the Net F/T box serves it.
+enum SensorOut {
+    Shm(bus::Publisher<FtSample>),
+    NetFt(Box<netft::SensorSim<LatestWrench>>),
+}
+
+impl SensorOut {
+    fn open(config: &CellConfig, cell: &Cell) -> Result<SensorOut, RuntimeError> {
+        match config.cell.sensor {
+            SensorLink::Shm => Ok(SensorOut::Shm(tri!(cell.publisher::<FtSample>(), "sim"))),
+            SensorLink::Netft => {
+                let (_, sensor) = config.netft_addresses().map_err(RuntimeError)?;
+                let Some(n) = &config.netft else {
+                    return Err(RuntimeError("sim: no [netft] table".into()));
+                };
+                let calibration = netft::Calibration::new(n.counts_per_force, n.counts_per_torque)
+                    .map_err(|e| RuntimeError(format!("sim: netft: {e:?}")))?;
+                let s = netft::SensorSim::open(
+                    netft::SensorSimConfig {
+                        local: sensor,
+                        rate_hz: n.rate_hz,
+                        calibration,
+                    },
+                    LatestWrench::default(),
+                )
+                .map_err(|e| RuntimeError(format!("sim: serving RDT on {sensor}: {e}")))?;
+                eprintln!("sim: the Net F/T sensor served on {sensor}");
+                Ok(SensorOut::NetFt(Box::new(s)))
+            }
+        }
+    }
+
+    /// The sensor's reading `wrench` (sample `seq`) at servo cycle `k`.
+    fn emit(&mut self, k: u64, wrench: [f64; 6], seq: u64) -> Result<(), RuntimeError> {
+        match self {
+            SensorOut::Shm(p) => {
+                let f = FtSample {
+                    header: bus::Header::now(k, true),
+                    sensor_sequence: seq,
+                    wrench,
+                };
+                tri!(p.publish(&f), "sim");
+            }
+            SensorOut::NetFt(s) => {
+                s.source_mut().0 = wrench;
+                // a socket error is a lost record for the driver, not a reason to stop the arm
+                let _ = s.tick(bus::monotonic_ns());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The simulator as the LWR4+'s controller cabinet: FRI on `fri.cabinet`, measurements sent to
+/// `fri.local` every servo period, the commands answered applied to the simulated arm.
+fn run_sim_cabinet(
+    config: &CellConfig,
+    chain: &SerialChain,
+    robot: SimRobot,
+    ft: &mut SensorOut,
+    pushes: &mut bus::Subscriber<SimPush>,
+    beat: &mut Beat,
+    stop: &AtomicBool,
+) -> Result<(), RuntimeError> {
+    let (servo, cabinet) = config.fri_addresses().map_err(RuntimeError)?;
+    let torque = config.servo.inner.is_torque();
+    let cycle_s = 1.0 / config.servo.rate_hz;
+    let arm = SimCabinetArm::new(robot, chain)?;
+    let sim = fri::CabinetSim::new(
+        fri::CabinetConfig {
+            cycle_s,
+            control: if torque {
+                fri::ControlMode::JointImpedance
+            } else {
+                fri::ControlMode::Position
+            },
+            ..fri::CabinetConfig::default()
+        },
+        arm,
+    )
+    .map_err(|e| RuntimeError(format!("sim: cabinet: {e:?}")))?;
+    let mut socket = fri::CabinetSocket::open(cabinet, servo, sim)
+        .map_err(|e| RuntimeError(format!("sim: binding the cabinet's {cabinet}: {e}")))?;
+    // the cabinet is a hard real-time controller: the simulator runs as one, just below the
+    // servo, so that its own lateness does not rate the servo's answers late
+    let mut rt_settings = config.servo.rt;
+    rt_settings.priority = rt_settings.priority.map(|p| p.saturating_sub(1).max(1));
+    rt_settings.cpu = None;
+    prepare_rt(&rt_settings.loop_config(config.servo.rate_hz), "sim")?;
+    let mut lp = tri!(rt::PeriodicLoop::new((cycle_s * 1e9).round() as u64), "sim");
+    // the answer is awaited up to half a cycle after each measurement (the cabinet expects it
+    // within the cycle); one that comes later is still taken before the next tick
+    let answer_within = Duration::from_secs_f64(0.5 * cycle_s);
+    beat.send(Heartbeat::READY, CycleStats::default(), true);
+    eprintln!(
+        "sim: the simulated {} behind an FRI cabinet on {cabinet} ({} control), sending to {servo}",
+        chain.name(),
+        if torque {
+            "joint-impedance"
+        } else {
+            "joint-position"
+        }
+    );
+    let mut k: u64 = 0;
+    let mut last_state = None;
+    while !stop.load(Ordering::Relaxed) {
+        lp.wait();
+        apply_pushes(&mut socket.sim_mut().arm_mut().robot, pushes);
+        match socket.cycle(bus::monotonic_ns()) {
+            Ok((tick, sent)) => {
+                if sent {
+                    let _ = socket.wait_answer(answer_within, bus::monotonic_ns);
+                }
+                if last_state != Some((tick.state, tick.quality)) {
+                    eprintln!("sim: FRI {:?}, quality {:?}", tick.state, tick.quality);
+                    last_state = Some((tick.state, tick.quality));
+                }
+            }
+            Err(e) => eprintln!("sim: FRI: {e}"),
+        }
+        k += 1;
+        let arm = socket.sim().arm();
+        ft.emit(k, arm.wrench, arm.sensor_sequence)?;
+        lp.cycle_done();
+        beat.send(
+            Heartbeat::RUNNING,
+            cycle_stats(&lp.stats().snapshot()),
+            false,
+        );
+    }
+    let st = socket.sim().stats();
+    eprintln!(
+        "sim: FRI cabinet: {} sent, {} answered in time, {} missed, {} late, {} foreign, {} drops \
+         to MON, {} refused",
+        st.sent,
+        st.timely,
+        st.missed,
+        st.late,
+        st.foreign,
+        st.drops,
+        st.refused_jumps + st.refused_flags
+    );
+    beat.send(Heartbeat::STOPPING, CycleStats::default(), true);
+    Ok(())
+}
+
 /// The simulated robot process.
 pub fn run_sim(
     config_path: &str,
@@ -248,20 +415,23 @@ pub fn run_sim(
         "sim"
     );
     let cell = tri!(Cell::open(&config.cell.name, Process::Sim), "sim");
-    let mut measurements = tri!(cell.publisher::<JointMeasurement>(), "sim");
-    let mut ft = tri!(cell.publisher::<FtSample>(), "sim");
-    let mut commands = tri!(cell.subscriber::<JointCommand>(), "sim");
+    let mut ft = SensorOut::open(config, &cell)?;
     let mut pushes = tri!(cell.subscriber::<SimPush>(), "sim");
     let mut beat = Beat::new(&cell, Process::Sim)?;
     let dt = 1.0 / config.servo.rate_hz;
     let n = chain.dof();
+    if config.cell.link == Link::Fri {
+        return run_sim_cabinet(config, &chain, robot, &mut ft, &mut pushes, &mut beat, stop);
+    }
+    let mut measurements = tri!(cell.publisher::<JointMeasurement>(), "sim");
+    let mut commands = tri!(cell.subscriber::<JointCommand>(), "sim");
     let publish = |k: u64,
                    answered: u64,
                    q: &[f64],
                    wrench: [f64; 6],
                    seq: u64,
                    measurements: &mut bus::Publisher<JointMeasurement>,
-                   ft: &mut bus::Publisher<FtSample>|
+                   ft: &mut SensorOut|
      -> Result<(), RuntimeError> {
         let mut m = JointMeasurement {
             header: bus::Header::now(k, true),
@@ -271,24 +441,7 @@ pub fn run_sim(
         };
         m.q[..n].copy_from_slice(q);
         tri!(measurements.publish(&m), "sim");
-        let f = FtSample {
-            header: bus::Header::now(k, true),
-            sensor_sequence: seq,
-            wrench,
-        };
-        tri!(ft.publish(&f), "sim");
-        Ok(())
-    };
-    let apply_pushes = |robot: &mut SimRobot, pushes: &mut bus::Subscriber<SimPush>| {
-        let _ = pushes.for_each(|p| {
-            let w = PureDualQuat::new(
-                Vec3::new(p.wrench[0], p.wrench[1], p.wrench[2]),
-                Vec3::new(p.wrench[3], p.wrench[4], p.wrench[5]),
-            );
-            if let Err(e) = robot.push(w, p.duration_s) {
-                eprintln!("sim: {e}");
-            }
-        });
+        ft.emit(k, wrench, seq)
     };
     let q0 = robot.q().to_vec();
     let zeros = vec![0.0; n];
@@ -404,7 +557,30 @@ pub fn run_servo(
         "servo"
     );
     let cell = tri!(Cell::open(&config.cell.name, Process::Servo), "servo");
+    // the robot link: FRI (the servo publishes what it measures, for the cell's observers) or
+    // the simulator's topics
+    let over_fri = config.cell.link == Link::Fri;
+    let mut fri = if over_fri {
+        prepare_rt(&config.servo.rt.loop_config(config.servo.rate_hz), "servo")?;
+        let f = FriServo::open(config, &chain, FRI_RECEIVE_TIMEOUT)?;
+        eprintln!(
+            "servo: FRI on {}, accepting the cabinet {} only",
+            f.local_addr()
+                .map_or_else(|| "?".to_string(), |a| a.to_string()),
+            config.fri.as_ref().map_or("?", |f| f.cabinet.as_str())
+        );
+        Some(f)
+    } else {
+        None
+    };
+    let mut measured = if over_fri {
+        Some(tri!(cell.publisher::<JointMeasurement>(), "servo"))
+    } else {
+        None
+    };
     let mut measurements = tri!(cell.subscriber::<JointMeasurement>(), "servo");
+    let mut fri_stats = rt::CycleStatistics::new();
+    let mut last_rx_ns: Option<u64> = None;
     let mut references = tri!(cell.subscriber::<CompliantReference>(), "servo");
     let mut supervisor = tri!(cell.subscriber::<SupervisorCommand>(), "servo");
     let mut commands = tri!(cell.publisher::<JointCommand>(), "servo");
@@ -420,8 +596,8 @@ pub fn run_servo(
     let mut last_run_ns: Option<u64> = None;
     let mut reference: Option<CompliantReference> = None;
     let torque = config.servo.inner.is_torque();
-    // real time: the periodic loop; lockstep: the simulator's beat
-    let mut lp = if lockstep {
+    // real time: the periodic loop; lockstep: the simulator's beat; FRI: the cabinet's
+    let mut lp = if lockstep || over_fri {
         None
     } else {
         prepare_rt(&config.servo.rt.loop_config(config.servo.rate_hz), "servo")?;
@@ -446,7 +622,52 @@ pub fn run_servo(
     let mut pose_data = model::ChainData::new(&chain);
     while !stop.load(Ordering::Relaxed) {
         // the measurement of this cycle
-        let m = if let Some(lp) = &mut lp {
+        let mut link_hold: Option<[f64; 7]> = None;
+        let m = if let Some(f) = &mut fri {
+            let got = match f.receive() {
+                Ok(g) => g,
+                Err(e) => {
+                    eprintln!("servo: {e}");
+                    None
+                }
+            };
+            let Some(fm) = got else {
+                beat.send(
+                    if f.cycles == 0 {
+                        Heartbeat::STARTING
+                    } else {
+                        Heartbeat::HOLDING
+                    },
+                    cycle_stats(&fri_stats.snapshot()),
+                    false,
+                );
+                continue;
+            };
+            let now = bus::monotonic_ns();
+            if let Some(prev) = last_rx_ns {
+                // lateness: how much later than one cycle after the previous measurement it
+                // came; a gap of whole cycles counts the measurements missed
+                let gap = now.saturating_sub(prev);
+                let cycles = (gap + period_ns / 2) / period_ns.max(1);
+                fri_stats.record_wake(gap.saturating_sub(period_ns), cycles.saturating_sub(1));
+            }
+            last_rx_ns = Some(now);
+            if !fm.may_command {
+                link_hold = Some(fm.commanded);
+            }
+            let mut jm = JointMeasurement {
+                header: bus::Header::new(f.cycles, now, true),
+                n: n as u32,
+                command_sequence: f.cycles.saturating_sub(1),
+                ..JointMeasurement::default()
+            };
+            jm.q[..n].copy_from_slice(&fm.q[..n]);
+            jm.tau[..n].copy_from_slice(&fm.tau[..n]);
+            if let Some(p) = &mut measured {
+                let _ = p.publish(&jm);
+            }
+            Some(jm)
+        } else if let Some(lp) = &mut lp {
             lp.wait();
             match measurements.latest() {
                 Ok(Some(m)) => Some(m),
@@ -472,7 +693,11 @@ pub fn run_servo(
             continue;
         };
         if !(m.all_finite() && m.n as usize == n) {
-            // nothing is sent on a measurement that cannot be trusted
+            // nothing is sent on a measurement that cannot be trusted (FRI: the cabinet's own
+            // position is echoed)
+            if let Some(f) = &mut fri {
+                let _ = f.answer(None);
+            }
             beat.send(Heartbeat::HOLDING, CycleStats::default(), false);
             continue;
         }
@@ -503,6 +728,8 @@ pub fn run_servo(
         }
         if let Some(lp) = &lp {
             state.cycle = cycle_stats(&lp.stats().snapshot());
+        } else if over_fri {
+            state.cycle = cycle_stats(&fri_stats.snapshot());
         }
         state.header = bus::Header::new(k, now_ns, true);
         let _ = states.publish(&state);
@@ -542,7 +769,9 @@ pub fn run_servo(
             q: &m.q[..n],
             reference: input_reference,
             hold: !supervised,
+            link_hold: link_hold.as_ref().map(|q| &q[..n]),
         };
+        let mut answered = false;
         if let Some(cmd) = core.step(&input, dt) {
             let mut c = JointCommand {
                 header: bus::Header::new(k, bus::monotonic_ns(), true),
@@ -562,10 +791,32 @@ pub fn run_servo(
             }
             // non-finite numbers never reach the robot
             if c.all_finite() {
+                if let Some(f) = &mut fri {
+                    answered = true;
+                    let to_robot = if link_hold.is_some() {
+                        None
+                    } else if torque {
+                        Some(&c.tau[..n])
+                    } else {
+                        Some(&c.q[..n])
+                    };
+                    if let Err(e) = f.answer(to_robot) {
+                        eprintln!("servo: {e}");
+                    }
+                }
                 let _ = commands.publish(&c);
                 let _ = command_ready.notify();
                 last_command = Some(c);
             }
+        }
+        if let (Some(f), false) = (&mut fri, answered) {
+            // every measurement is answered: without a command, the cabinet's own position
+            if let Err(e) = f.answer(None) {
+                eprintln!("servo: {e}");
+            }
+        }
+        if let (Some(_), Some(t)) = (&fri, last_rx_ns) {
+            fri_stats.record_compute(bus::monotonic_ns().saturating_sub(t));
         }
         let hb_state = match core.mode() {
             ServoMode::Tracking => Heartbeat::RUNNING,
@@ -577,16 +828,67 @@ pub fn run_servo(
                 lp.cycle_done();
                 cycle_stats(&lp.stats().snapshot())
             }
+            None if over_fri => cycle_stats(&fri_stats.snapshot()),
             None => CycleStats::default(),
         };
         beat.send(hb_state, stats, false);
+    }
+    if let Some(f) = &fri {
+        let st = f.stats();
+        eprintln!(
+            "servo: FRI: {} measurements answered ({} commanded, {} echoed), {} missing, {} late, \
+             {} malformed, {} out of order, {} foreign, {} drops to MON",
+            st.answered,
+            st.commanded,
+            st.echoed,
+            st.missing,
+            st.late,
+            st.malformed,
+            st.out_of_order,
+            st.foreign,
+            st.drops
+        );
     }
     beat.send(Heartbeat::STOPPING, CycleStats::default(), true);
     Ok(())
 }
 
-/// The admittance process.
+/// The admittance process; with `cell.sensor = "netft"`, its sensor thread reads the Net F/T
+/// box and publishes the raw wrench topic that the admittance's loop reads.
 pub fn run_admittance(
+    config_path: &str,
+    config: &CellConfig,
+    stop: &AtomicBool,
+) -> Result<(), RuntimeError> {
+    if config.cell.sensor != SensorLink::Netft {
+        return run_admittance_loop(config_path, config, stop);
+    }
+    let driver = crate::link::open_netft_driver(config)?;
+    let quit = AtomicBool::new(false);
+    std::thread::scope(|scope| {
+        let sensor = scope.spawn(|| crate::link::run_netft_driver(config, driver, &quit));
+        let result = run_admittance_loop(config_path, config, stop);
+        quit.store(true, Ordering::Relaxed);
+        match sensor.join() {
+            Ok(Ok(st)) => eprintln!(
+                "admittance: Net F/T: {} samples, {} missing in {} gaps, {} out of order, {} \
+                 malformed, {} foreign, {} flagged",
+                st.yielded,
+                st.missing,
+                st.gaps,
+                st.out_of_order,
+                st.malformed,
+                st.foreign,
+                st.status_flagged
+            ),
+            Ok(Err(e)) => eprintln!("admittance: {e}"),
+            Err(_) => eprintln!("admittance: the Net F/T thread ended abnormally"),
+        }
+        result
+    })
+}
+
+fn run_admittance_loop(
     config_path: &str,
     config: &CellConfig,
     stop: &AtomicBool,
@@ -689,7 +991,9 @@ pub fn run_admittance(
         }
         samples.clear();
         let _ = ft.for_each(|s| {
+            // a sample the sensor flagged (Net F/T status) is not passed on
             if samples.len() < samples.capacity()
+                && s.header.is_valid()
                 && (!lockstep || s.header.sequence <= state.header.sequence)
                 && last_seq.is_none_or(|l| s.sensor_sequence > l)
             {
@@ -798,7 +1102,7 @@ pub fn run_supervisor(
         (crate::supervisor::Process::Servo, deadline),
         (crate::supervisor::Process::Admittance, deadline),
     ];
-    if config.cell.link == "sim" {
+    if config.cell.simulated {
         required.push((crate::supervisor::Process::Sim, deadline));
     }
     let mut core = SupervisorCore::new(&required).with_limits(limits);

@@ -148,6 +148,9 @@ pub enum HoldCause {
     Supervisor,
     /// The inner loop refused the step (singular, non-finite).
     InnerLoop,
+    /// The robot link does not take commands now (FRI in monitor mode, quality below OK,
+    /// drives off): the servo follows what the robot commands itself.
+    Link,
 }
 
 /// The inputs of one servo cycle.
@@ -160,6 +163,10 @@ pub struct ServoInput<'a> {
     pub reference: Option<(PoseTrajectory, bool)>,
     /// The supervisor commands hold.
     pub hold: bool,
+    /// `Some(q)`: the robot link does not take commands now, and `q` is the position the
+    /// robot commands itself (FRI's `cmd_jnt_pos + offset` in monitor mode). The servo holds
+    /// there at rest, so that commanding resumes from where the robot is, without a jump.
+    pub link_hold: Option<&'a [f64]>,
 }
 
 /// The command of one cycle.
@@ -346,6 +353,23 @@ impl ServoCore {
         self.qd_hat.copy_from_slice(qd_hat);
         if let Ok(x) = forward_kinematics(&self.chain, &mut self.data, input.q) {
             self.pose = *x;
+        }
+        if let Some(q) = input.link_hold
+            && q.len() == n
+            && q.iter().all(|v| v.is_finite())
+        {
+            // the robot is not listening: its own commanded position is the servo's, at rest
+            self.command.q.copy_from_slice(q);
+            self.command.qd.iter_mut().for_each(|v| *v = 0.0);
+            self.hold_q
+                .copy_from_slice(if self.command.torque { &self.q_hat } else { q });
+            if self.command.torque {
+                self.command.q.copy_from_slice(&self.q_hat);
+                self.command.tau.iter_mut().for_each(|t| *t = 0.0);
+            }
+            self.mode = ServoMode::Holding;
+            self.cause = Some(HoldCause::Link);
+            return Some(&self.command);
         }
         let usable = match (&input.reference, input.hold) {
             (_, true) => Err(HoldCause::Supervisor),

@@ -186,6 +186,15 @@ impl SimRobot {
         &self.q
     }
 
+    /// The joint velocities (rad/s).
+    #[must_use]
+    pub fn qd(&self) -> &[f64] {
+        match &self.arm {
+            Arm::Position(a) => a.qd(),
+            Arm::Torque(a) => a.qd(),
+        }
+    }
+
     /// The simulated time (s).
     #[must_use]
     pub fn time(&self) -> f64 {

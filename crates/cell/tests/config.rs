@@ -62,9 +62,93 @@ fn a_wrong_type_and_a_missing_table_are_refused() {
     let e = refused(|t| t.replace("rate_hz = 1000.0", "rate_hz = \"fast\""));
     assert!(e.line > 0, "{e}");
     let e = refused(|t| t.split("[sim]").next().unwrap().to_string());
-    assert!(e.reason.contains("[sim]"), "{e}");
-    let e = refused(|t| t.replace("link = \"sim\"", "link = \"fri\""));
-    assert!(e.reason.contains("not available"), "{e}");
+    assert!(
+        e.reason.contains("[sim]") && e.reason.contains("cell.simulated"),
+        "{e}"
+    );
     let e = refused(|t| t.replace("priority = 80", "priority = 120"));
     assert!(e.reason.contains("servo.rt"), "{e}");
+}
+
+#[test]
+fn the_links_are_checked_against_each_other_and_their_addresses() {
+    use cell::config::{Link, SensorLink};
+    let (path, text) = shipped();
+    // the shipped cell: the simulator behind FRI and RDT on loopback
+    let c = CellConfig::load(&path).unwrap();
+    assert_eq!(
+        (c.cell.link, c.cell.sensor, c.cell.simulated),
+        (Link::Fri, SensorLink::Netft, true)
+    );
+    let (local, cabinet) = c.fri_addresses().unwrap();
+    assert!(local.ip().is_loopback() && cabinet.port() != 0);
+    // "sim" is the shared-memory link's earlier name
+    let c = CellConfig::parse(&path, &text.replace("link = \"fri\"", "link = \"sim\"")).unwrap();
+    assert_eq!(c.cell.link, Link::Shm);
+    // a [fri] table is needed for "fri", a [netft] one for "netft"
+    let cut = |t: &str, table: &str| {
+        let start = t.find(&format!("\n{table}")).unwrap() + 1;
+        let end = t[start + 1..]
+            .find("\n[")
+            .map_or(t.len(), |off| start + off + 2);
+        format!("{}{}", &t[..start], &t[end..])
+    };
+    let e = refused(|t| cut(t, "[fri]"));
+    assert!(
+        e.reason.contains("cell.link") && e.reason.contains("[fri]"),
+        "{e}"
+    );
+    let e = refused(|t| cut(t, "[netft]"));
+    assert!(
+        e.reason.contains("cell.sensor") && e.reason.contains("[netft]"),
+        "{e}"
+    );
+    // one interface, not all of them; the peer's port must be given
+    let e = refused(|t| t.replace("local = \"127.0.0.1:49938\"", "local = \"0.0.0.0:49938\""));
+    assert!(
+        e.reason.contains("fri.local") && e.reason.contains("0.0.0.0"),
+        "{e}"
+    );
+    assert_eq!(e.line, line_of(&text, "local = \"127.0.0.1:49938\""), "{e}");
+    let e = refused(|t| t.replace("cabinet = \"127.0.0.1:49939\"", "cabinet = \"127.0.0.1:0\""));
+    assert!(
+        e.reason.contains("fri.cabinet") && e.reason.contains("port"),
+        "{e}"
+    );
+    let e = refused(|t| t.replace("sensor = \"127.0.0.1:49152\"", "sensor = \"box:49152\""));
+    assert!(e.reason.contains("netft.sensor"), "{e}");
+    let e = refused(|t| t.replace("counts_per_force = 1000000.0", "counts_per_force = 0.0"));
+    assert!(e.reason.contains("netft.counts_per_force"), "{e}");
+    // over FRI the servo runs at the cabinet's cycle
+    let e = refused(|t| t.replace("rate_hz = 1000.0", "rate_hz = 800.0"));
+    assert!(
+        e.reason.contains("servo.rate_hz") && e.reason.contains("FRI"),
+        "{e}"
+    );
+    // lockstep steps the simulator through the bus
+    let e = refused(|t| t.replace("lockstep = false", "lockstep = true"));
+    assert!(e.reason.contains("cell.lockstep"), "{e}");
+    // the real robot is not reached over shared memory
+    let e = refused(|t| {
+        t.replace("simulated = true", "simulated = false")
+            .replace("link = \"fri\"", "link = \"shm\"")
+    });
+    assert!(e.reason.contains("cell.link"), "{e}");
+    let e = refused(|t| {
+        t.replace("simulated = true", "simulated = false")
+            .replace("sensor = \"netft\"", "sensor = \"shm\"")
+    });
+    assert!(e.reason.contains("cell.sensor"), "{e}");
+    // the real robot's configuration needs no [sim]
+    let c = CellConfig::parse(
+        &path,
+        &cut(
+            &text.replace("simulated = true", "simulated = false"),
+            "[sim]",
+        ),
+    )
+    .unwrap();
+    assert!(!c.cell.simulated && c.sim.is_none());
+    let e = refused(|t| t.replace("link = \"fri\"", "link = \"ethercat\""));
+    assert!(e.reason.contains("ethercat"), "{e}");
 }

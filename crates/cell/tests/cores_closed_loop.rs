@@ -121,6 +121,7 @@ impl Harness {
             .servo
             .step(
                 &ServoInput {
+                    link_hold: None,
                     q: &self.q_meas,
                     reference: self.reference,
                     hold: false,
@@ -230,6 +231,7 @@ fn a_hold_decelerates_without_a_jump_and_keeps_the_position() {
             .servo
             .step(
                 &ServoInput {
+                    link_hold: None,
                     q: &h.q_meas,
                     reference: h.reference,
                     hold: true,

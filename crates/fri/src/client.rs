@@ -104,6 +104,8 @@ pub enum Rejected {
     },
     /// The answer could not be encoded (cannot happen with finite inputs; counted if it does).
     Unencodable(EncodeError),
+    /// [`RemoteClient::answer`] without an accepted measurement to answer.
+    NothingPending,
 }
 
 /// The counters of a [`RemoteClient`].
@@ -136,6 +138,8 @@ pub struct RemoteStats {
     pub mode_mismatch: u64,
     /// Times the cabinet reported a drop from CMD to MON.
     pub drops: u64,
+    /// Accepted measurements never answered (a newer one was accepted first).
+    pub unanswered: u64,
     /// The last decode error.
     pub last_error: Option<DecodeError>,
 }
@@ -175,6 +179,7 @@ pub struct RemoteClient {
     last_rx_ns: Option<u64>,
     dropped_seen: bool,
     last: Option<MeasurementDatagram>,
+    pending: Option<MeasurementDatagram>,
     last_reply: Option<Reply>,
     stats: RemoteStats,
 }
@@ -202,6 +207,7 @@ impl RemoteClient {
             last_rx_ns: None,
             dropped_seen: false,
             last: None,
+            pending: None,
             last_reply: None,
             stats: RemoteStats::default(),
         })
@@ -278,13 +284,24 @@ impl RemoteClient {
     }
 
     /// Handles one received datagram at `now_ns` (any monotonic clock): on success the
-    /// command is encoded into `out`, ready to be sent to the cabinet.
+    /// command is encoded into `out`, ready to be sent to the cabinet. The same as
+    /// [`RemoteClient::accept`] followed by [`RemoteClient::answer`] with the target as it is.
     pub fn on_datagram(
         &mut self,
         bytes: &[u8],
         now_ns: u64,
         out: &mut [u8; COMMAND_SIZE],
     ) -> Result<Reply, Rejected> {
+        self.accept(bytes, now_ns)?;
+        self.answer(out)
+    }
+
+    /// The first half of a cycle: decodes and checks one received datagram at `now_ns` and
+    /// makes it the measurement to answer. The caller computes its target from it, sets it,
+    /// then calls [`RemoteClient::answer`]: the command then answers the measurement it was
+    /// computed from, in the same cycle. A measurement accepted while the previous one is
+    /// unanswered counts that one as unanswered (`unanswered`).
+    pub fn accept(&mut self, bytes: &[u8], now_ns: u64) -> Result<&MeasurementDatagram, Rejected> {
         let m = match MeasurementDatagram::decode(bytes) {
             Ok(m) => m,
             Err(e) => {
@@ -309,6 +326,9 @@ impl RemoteClient {
                 self.stats.late += 1;
             }
         }
+        if self.pending.is_some() {
+            self.stats.unanswered += 1;
+        }
         self.last_seq = Some(seq);
         self.last_rx_ns = Some(now_ns);
         self.stats.received += 1;
@@ -319,11 +339,38 @@ impl RemoteClient {
             self.request_cmd = false;
         }
         self.dropped_seen = dropped;
+        self.last = Some(m);
+        Ok(self.pending.insert(m))
+    }
 
-        let (command, commanded) = self.answer(&m, cycle_s);
+    /// The measurement accepted and not answered yet.
+    #[must_use]
+    pub fn pending(&self) -> Option<&MeasurementDatagram> {
+        self.pending.as_ref()
+    }
+
+    /// True iff a command sent now with the current target would carry it (the last measurement
+    /// is in CMD with quality at least OK and the drives on). The servo follows its
+    /// reference only then; otherwise it holds where the cabinet commands.
+    #[must_use]
+    pub fn may_command(&self) -> bool {
+        self.last.is_some_and(|m| {
+            m.intf.state == FriState::Cmd && m.intf.quality >= Quality::Ok && m.robot.drives_on()
+        })
+    }
+
+    /// The second half of a cycle: encodes into `out` the command answering the pending
+    /// measurement, with the target as it is now. Fails when nothing is pending.
+    pub fn answer(&mut self, out: &mut [u8; COMMAND_SIZE]) -> Result<Reply, Rejected> {
+        let Some(m) = self.pending else {
+            return Err(Rejected::NothingPending);
+        };
+        let cycle_s = self.cycle_of(&m);
+        let (command, commanded) = self.build(&m, cycle_s);
         if let Err(e) = command.encode(out) {
             return Err(Rejected::Unencodable(e));
         }
+        self.pending = None;
         self.send_seq = self.send_seq.wrapping_add(1);
         self.stats.answered += 1;
         if commanded {
@@ -331,7 +378,6 @@ impl RemoteClient {
         } else {
             self.stats.echoed += 1;
         }
-        self.last = Some(m);
         let reply = Reply {
             measurement: m,
             command,
@@ -351,7 +397,7 @@ impl RemoteClient {
     }
 
     /// Builds the answer to `m`: the target when allowed, otherwise the echo.
-    fn answer(&mut self, m: &MeasurementDatagram, cycle_s: f64) -> (CommandDatagram, bool) {
+    fn build(&mut self, m: &MeasurementDatagram, cycle_s: f64) -> (CommandDatagram, bool) {
         let mut c = CommandDatagram::default();
         c.header.send_seq = self.send_seq;
         c.header.reflected_seq = m.header.send_seq;
@@ -450,6 +496,17 @@ pub enum Polled {
     Idle,
 }
 
+/// What one [`RemoteSocket::receive`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Received {
+    /// A measurement was accepted and waits for its answer ([`RemoteClient::pending`]).
+    Measurement,
+    /// A datagram was dropped (foreign source, malformed, out of order); see the counters.
+    Dropped,
+    /// Nothing arrived before the read timeout.
+    Idle,
+}
+
 /// [`RemoteClient`] over a UDP socket bound to one interface, talking to one peer.
 #[derive(Debug)]
 pub struct RemoteSocket {
@@ -501,6 +558,49 @@ impl RemoteSocket {
     /// The state machine, to set the target or the request.
     pub fn client_mut(&mut self) -> &mut RemoteClient {
         &mut self.client
+    }
+
+    /// Waits for one datagram (up to the timeout) and accepts it if it is a valid measurement
+    /// from the peer ([`RemoteClient::accept`]): the first half of a servo cycle. The caller
+    /// then sets its target from [`RemoteClient::pending`] and calls [`RemoteSocket::answer`].
+    /// `now_ns` is read after the datagram arrived.
+    pub fn receive(&mut self, now_ns: impl FnOnce() -> u64) -> io::Result<Received> {
+        let (len, from) = match self.socket.recv_from(&mut self.rx) {
+            Ok(r) => r,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock
+                        | io::ErrorKind::TimedOut
+                        | io::ErrorKind::Interrupted
+                ) =>
+            {
+                return Ok(Received::Idle);
+            }
+            Err(e) => return Err(e),
+        };
+        if from != self.peer {
+            self.client.count_foreign();
+            return Ok(Received::Dropped);
+        }
+        let now = now_ns();
+        let bytes = self.rx.get(..len).unwrap_or(&[]);
+        match self.client.accept(bytes, now) {
+            Ok(_) => Ok(Received::Measurement),
+            Err(_) => Ok(Received::Dropped),
+        }
+    }
+
+    /// Sends the command answering the accepted measurement, with the target as it is now:
+    /// the second half of a servo cycle. `Ok(None)` when nothing was pending.
+    pub fn answer(&mut self) -> io::Result<Option<Reply>> {
+        match self.client.answer(&mut self.tx) {
+            Ok(reply) => {
+                self.socket.send_to(&self.tx, self.peer)?;
+                Ok(Some(reply))
+            }
+            Err(_) => Ok(None),
+        }
     }
 
     /// Waits for one datagram (up to the timeout); answers it if it is a valid measurement

@@ -23,7 +23,8 @@ pub use cabinet::{
 };
 pub use client::{
     ConfigError, KRL_BOOL_DROPPED, KRL_BOOL_REQUEST_CMD, LWR4_MAX_JOINT_SPEED, OpenError, Polled,
-    Rejected, RemoteClient, RemoteConfig, RemoteSocket, RemoteStats, Reply, Target, TargetError,
+    Received, Rejected, RemoteClient, RemoteConfig, RemoteSocket, RemoteStats, Reply, Target,
+    TargetError,
 };
 pub use codec::{
     COMMAND_ID, COMMAND_SIZE, CommandDatagram, CommandFlags, ControlMode, DecodeError, EncodeError,

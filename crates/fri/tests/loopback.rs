@@ -365,3 +365,54 @@ fn the_torque_path_is_joint_impedance_with_zero_stiffness() {
     assert_eq!(rig.cab.sim().arm().last_tau[1], -2.0);
     rig.check_arm();
 }
+
+#[test]
+fn a_target_set_between_receive_and_answer_answers_the_measurement_it_was_computed_from() {
+    use fri::{Received, Rejected};
+    let mut rig = Rig::new(ControlMode::Position);
+    rig.engage();
+    // the split cycle: receive, compute from the pending measurement, answer
+    for k in 0..20 {
+        rig.t += CYCLE_NS;
+        let (tick, sent) = rig.cab.cycle(rig.t).unwrap();
+        assert!(sent);
+        let t = rig.t + 50_000;
+        assert_eq!(rig.remote.receive(|| t).unwrap(), Received::Measurement);
+        let pending = *rig.remote.client().pending().unwrap();
+        assert_eq!(pending.header.send_seq, tick.seq);
+        // a target one small step from where the cabinet commands now, different each cycle
+        let from = pending.data.commanded_joint_position();
+        let target = from.map(|v| f64::from(v) + 5e-5 * f64::from(k + 1));
+        rig.remote
+            .client_mut()
+            .set_target(Target::JointPosition(target))
+            .unwrap();
+        let reply = rig.remote.answer().unwrap().unwrap();
+        assert!(reply.commanded);
+        assert_eq!(reply.command.header.reflected_seq, tick.seq);
+        for (sent, wanted) in reply.command.cmd.jnt_pos.iter().zip(&target) {
+            // the command carries this cycle's target, not the previous one
+            assert!((f64::from(*sent) - wanted).abs() < 1e-6);
+        }
+    }
+    // nothing pending: no answer is sent
+    assert!(rig.remote.answer().unwrap().is_none());
+    let mut out = [0u8; fri::COMMAND_SIZE];
+    let mut c = RemoteClient::new(RemoteConfig::default()).unwrap();
+    assert_eq!(c.answer(&mut out), Err(Rejected::NothingPending));
+    assert!(!c.may_command());
+    // two measurements accepted without an answer between them: the first counts unanswered
+    let mut bytes = [0u8; MEASUREMENT_SIZE];
+    let mut m = MeasurementDatagram::default();
+    m.header.send_seq = 1;
+    m.encode(&mut bytes).unwrap();
+    c.accept(&bytes, 0).unwrap();
+    m.header.send_seq = 2;
+    m.encode(&mut bytes).unwrap();
+    c.accept(&bytes, 1_000_000).unwrap();
+    assert_eq!(c.stats().unanswered, 1);
+    assert_eq!(c.pending().unwrap().header.send_seq, 2);
+    c.answer(&mut out).unwrap();
+    assert_eq!(c.stats().answered, 1);
+    rig.check_arm();
+}

@@ -100,8 +100,13 @@ fn run() -> Result<(), String> {
         let s = stop.clone();
         ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).map_err(|e| e.to_string())?;
     }
-    let mut children = Children::start(&config_path, &name, &["--cell".into(), name.clone()])
-        .map_err(|e| e.to_string())?;
+    let mut children = Children::start(
+        &config_path,
+        &name,
+        config.cell.simulated,
+        &["--cell".into(), name.clone()],
+    )
+    .map_err(|e| e.to_string())?;
     let cell = Cell::open(&name, Process::Client).map_err(|e| e.to_string())?;
     let mut ft = cell.subscriber::<FtSample>().map_err(|e| e.to_string())?;
     let mut refs = cell

@@ -33,8 +33,9 @@ struct Common {
     /// The cell's name (overrides `cell.name`): topics live under dqcell/<name>/.
     #[arg(long, value_name = "NAME")]
     cell: Option<String>,
-    /// Against the simulator, whatever `cell.link` says (hardware-in-the-loop swap): the
-    /// configuration's [sim] table is used.
+    /// Against the simulator over shared memory, whatever `cell.link`, `cell.sensor` and
+    /// `cell.simulated` say (hardware-in-the-loop swap): the configuration's [sim] table is
+    /// used. `--lockstep` implies it.
     #[arg(long)]
     sim: bool,
 }
@@ -76,14 +77,28 @@ fn load(common: &Common) -> Result<CellConfig, Failure> {
     if common.lockstep {
         c.cell.lockstep = true;
     }
-    if common.sim && c.cell.link != "sim" {
+    if common.sim || common.lockstep {
         if c.sim.is_none() {
             return Err(Failure::Input(format!(
                 "--sim: {} has no [sim] table to simulate the robot with",
                 common.config
             )));
         }
-        c.cell.link = "sim".to_string();
+        c.cell.simulated = true;
+        c.cell.link = cell::config::Link::Shm;
+        c.cell.sensor = cell::config::SensorLink::Shm;
+    }
+    // the overrides must still make a consistent cell
+    if let Err((table, key, reason)) = c.check_links() {
+        return Err(Failure::Input(format!(
+            "{}: {table}.{key}: {reason}{}",
+            common.config,
+            if common.lockstep {
+                " (with --lockstep)"
+            } else {
+                ""
+            }
+        )));
     }
     if let Some(name) = &common.cell {
         if bus::validate_cell_name(name).is_err() {
@@ -101,7 +116,7 @@ fn passthrough(common: &Common) -> Vec<String> {
     if common.lockstep {
         v.push("--lockstep".to_string());
     }
-    if common.sim {
+    if common.sim || common.lockstep {
         v.push("--sim".to_string());
     }
     if let Some(name) = &common.cell {
@@ -193,6 +208,12 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Role::Sim(c) => {
             let config = load(&c)?;
+            if !config.cell.simulated {
+                return Err(Failure::Input(format!(
+                    "sim: {} has cell.simulated = false: the real robot is this cell's robot",
+                    c.config
+                )));
+            }
             let stop = stop_flag()?;
             cell::runtime::run_sim(&c.config, &config, &stop).map_err(runtime)
         }
@@ -203,6 +224,13 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Role::Demo { common, out } => {
             let config = load(&common)?;
+            if !config.cell.simulated {
+                return Err(Failure::Input(format!(
+                    "demo: {} is for the real robot (cell.simulated = false); the demo pushes the \
+                     simulated arm: give a simulated configuration, or --sim",
+                    common.config
+                )));
+            }
             // validated here so a bad wrench file stops the demo before anything starts
             cell::runtime::load_wrench(&common.config, &config).map_err(|e| Failure::Input(e.0))?;
             let w = cell::runtime::load_wrench_config(&common.config, &config)

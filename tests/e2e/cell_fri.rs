@@ -1,0 +1,364 @@
+//! The cell's four real processes in real time, the servo driving the simulator's FRI cabinet
+//! and the admittance reading the simulator's Net F/T stream, both over loopback UDP (the
+//! hardware-in-the-loop path: the same binaries and wire protocols as on the LWR4+):
+//! - a simulated push reaches the admittance through RDT and deflects x_c by f / K, the arm
+//!   (behind FRI) follows, and every command is finite and within the joint speed limit;
+//! - datagrams from a foreign source port at the servo's FRI port are counted and ignored while
+//!   the cell keeps tracking.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bus::{Cell, CompliantReference, JointCommand, JointMeasurement, Process, RobotState, SimPush};
+use dq::{DualQuat, UnitDualQuat, Vec8};
+
+fn dqcell() -> PathBuf {
+    let me = std::env::current_exe().unwrap();
+    let dir = me.parent().unwrap().parent().unwrap();
+    let exe = dir.join("dqcell");
+    assert!(exe.exists(), "{} not built", exe.display());
+    exe
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Four free loopback UDP ports (bound, read, released).
+fn free_ports() -> [u16; 4] {
+    let socks: Vec<UdpSocket> = (0..4)
+        .map(|_| UdpSocket::bind("127.0.0.1:0").unwrap())
+        .collect();
+    core::array::from_fn(|i| socks[i].local_addr().unwrap().port())
+}
+
+/// The shipped configuration (FRI and RDT on loopback), under its own name and ports, with no
+/// sensor noise, deadband or filter, so that the static deflection is f / K.
+fn config(name: &str, ports: [u16; 4]) -> PathBuf {
+    let cfg = repo().join("config");
+    let text = std::fs::read_to_string(cfg.join("cell.toml"))
+        .unwrap()
+        .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+        .replace("127.0.0.1:49938", &format!("127.0.0.1:{}", ports[0]))
+        .replace("127.0.0.1:49939", &format!("127.0.0.1:{}", ports[1]))
+        .replace("127.0.0.1:49151", &format!("127.0.0.1:{}", ports[2]))
+        .replace("127.0.0.1:49152", &format!("127.0.0.1:{}", ports[3]))
+        .replace(
+            "robot = \"robots/lwr4plus.toml\"",
+            &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
+        )
+        .replace("tool_mass = 0.3", "tool_mass = 0.0")
+        .replace(
+            "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
+            "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+        )
+        .replace(
+            "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
+            "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+        );
+    assert!(text.contains("link = \"fri\"") && text.contains("sensor = \"netft\""));
+    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
+        .unwrap()
+        .replace("force = 0.3", "force = 0.0")
+        .replace("force_edge = 0.3", "force_edge = 0.0")
+        .replace("moment = 0.02", "moment = 0.0")
+        .replace("moment_edge = 0.02", "moment_edge = 0.0")
+        .replace("kind = \"butterworth2\"", "kind = \"none\"")
+        .replace("cutoff_hz = 30.0", "");
+    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let wpath = dir.join("wrench.toml");
+    std::fs::write(&wpath, wrench).unwrap();
+    let text = text.replace(
+        "wrench = \"wrench/lwr4plus_sim.toml\"",
+        &format!("wrench = \"{}\"", wpath.display()),
+    );
+    let path = dir.join("cell.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+struct Processes(Vec<(&'static str, Child)>, String, PathBuf);
+
+impl Processes {
+    /// The four processes; each one's standard error goes to `<dir>/<role>.log`.
+    fn start(config: &PathBuf, name: &str) -> Processes {
+        let dir = config.parent().unwrap().to_path_buf();
+        let mut v = Vec::new();
+        for role in ["supervisor", "sim", "servo", "admittance"] {
+            let log = std::fs::File::create(dir.join(format!("{role}.log"))).unwrap();
+            let c = Command::new(dqcell())
+                .args([role, "--config"])
+                .arg(config)
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(log)
+                .spawn()
+                .unwrap();
+            v.push((role, c));
+        }
+        Processes(v, name.to_string(), dir)
+    }
+
+    /// Interrupts every process (as systemd or Ctrl-C does) and waits for them.
+    fn stop(&mut self) {
+        for (_, c) in &mut self.0 {
+            if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
+                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+            }
+        }
+        for (_, c) in &mut self.0 {
+            let until = Instant::now() + Duration::from_secs(5);
+            while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = Cell::remove_stale(&self.1);
+    }
+
+    fn log(&self, role: &str) -> String {
+        std::fs::read_to_string(self.2.join(format!("{role}.log"))).unwrap_or_default()
+    }
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+fn pose(v: &[f64; 8]) -> UnitDualQuat {
+    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
+}
+
+/// The number before `what` in the servo's closing FRI line ("..., 12 foreign, ...").
+fn count(log: &str, what: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|l| l.contains("servo: FRI:"))
+        .unwrap_or_else(|| panic!("no FRI summary in the servo's log:\n{log}"));
+    let before = line.split(what).next().unwrap();
+    before
+        .rsplit(|c: char| !c.is_ascii_digit())
+        .find(|s| !s.is_empty())
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// What the test watches: every state, reference, command and measurement the cell publishes
+/// (a slow test may miss some; the checks only compare consecutive sequence numbers).
+struct Watch {
+    states: bus::Subscriber<RobotState>,
+    refs: bus::Subscriber<CompliantReference>,
+    commands: bus::Subscriber<JointCommand>,
+    measured: bus::Subscriber<JointMeasurement>,
+    push: bus::Publisher<SimPush>,
+    state: Option<RobotState>,
+    reference: Option<CompliantReference>,
+    last_command: Option<JointCommand>,
+    last_measured: Option<JointMeasurement>,
+    commands_seen: u64,
+    max_speed: f64,
+    max_step: f64,
+    non_finite: u64,
+    not_tracking: u64,
+    _cell: Cell,
+}
+
+impl Watch {
+    fn open(name: &str) -> Watch {
+        let cell = Cell::open(name, Process::Client).unwrap();
+        Watch {
+            states: cell.subscriber().unwrap(),
+            refs: cell.subscriber().unwrap(),
+            commands: cell.subscriber().unwrap(),
+            measured: cell.subscriber().unwrap(),
+            push: cell.publisher().unwrap(),
+            state: None,
+            reference: None,
+            last_command: None,
+            last_measured: None,
+            commands_seen: 0,
+            max_speed: 0.0,
+            max_step: 0.0,
+            non_finite: 0,
+            not_tracking: 0,
+            _cell: cell,
+        }
+    }
+
+    fn poll(&mut self, tracking_from: Option<u64>) {
+        let _ = self.states.for_each(|s| {
+            if tracking_from.is_some_and(|k| s.header.sequence > k)
+                && s.mode != RobotState::TRACKING
+            {
+                self.not_tracking += 1;
+            }
+            self.state = Some(*s);
+        });
+        let _ = self.refs.for_each(|r| self.reference = Some(*r));
+        let _ = self.measured.for_each(|m| self.last_measured = Some(*m));
+        let mut last = self.last_command;
+        let (mut speed, mut step, mut bad, mut seen) = (0.0f64, 0.0f64, 0, 0);
+        let _ = self.commands.for_each(|c| {
+            seen += 1;
+            if !c.all_finite() {
+                bad += 1;
+            }
+            let n = c.n as usize;
+            for i in 0..n {
+                speed = speed.max(c.qd[i].abs());
+            }
+            if let Some(p) = last
+                && c.header.sequence == p.header.sequence + 1
+            {
+                for i in 0..n {
+                    step = step.max((c.q[i] - p.q[i]).abs());
+                }
+            }
+            last = Some(*c);
+        });
+        self.last_command = last;
+        self.max_speed = self.max_speed.max(speed);
+        self.max_step = self.max_step.max(step);
+        self.non_finite += bad;
+        self.commands_seen += seen;
+    }
+
+    fn until(&mut self, what: &str, timeout: Duration, mut f: impl FnMut(&Watch) -> bool) {
+        let t = Instant::now();
+        loop {
+            self.poll(None);
+            if f(self) {
+                return;
+            }
+            assert!(t.elapsed() < timeout, "timed out waiting for: {what}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Watches for `d`, checking every state from cycle `k` on is tracking.
+    fn watch_for(&mut self, d: Duration, tracking_from: u64, mut each: impl FnMut(&Watch)) {
+        let t = Instant::now();
+        while t.elapsed() < d {
+            self.poll(Some(tracking_from));
+            each(self);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+#[test]
+fn over_fri_and_rdt_a_push_deflects_x_c_by_f_over_k_and_foreign_datagrams_are_ignored() {
+    let name = format!("e2e-fri-{}", std::process::id());
+    let ports = free_ports();
+    let cfg = config(&name, ports);
+    let mut p = Processes::start(&cfg, &name);
+    let mut w = Watch::open(&name);
+    w.until("the cell tracking over FRI", Duration::from_secs(60), |w| {
+        w.state.is_some_and(|s| s.mode == RobotState::TRACKING)
+            && w.reference.is_some_and(|r| r.header.is_valid())
+    });
+    let x_d = pose(&w.reference.unwrap().goal);
+    let k0 = w.state.unwrap().header.sequence;
+
+    // a foreign sender: well-formed measurements from another port, 2 kHz for 1 s
+    let foreign = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut m = fri::MeasurementDatagram::default();
+    let mut bytes = [0u8; fri::MEASUREMENT_SIZE];
+    let servo = format!("127.0.0.1:{}", ports[0]);
+    let mut sent = 0u64;
+    let t = Instant::now();
+    while t.elapsed() < Duration::from_secs(1) {
+        m.header.send_seq = m.header.send_seq.wrapping_add(1);
+        // a measurement claiming the arm is elsewhere: it must never be used
+        m.data.msr_jnt_pos = [1.0; 7];
+        m.encode(&mut bytes).unwrap();
+        foreign.send_to(&bytes, &servo).unwrap();
+        sent += 1;
+        w.poll(Some(k0));
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    assert_eq!(
+        w.not_tracking, 0,
+        "the servo stopped tracking under foreign datagrams"
+    );
+    let q = w.last_measured.unwrap().q;
+    assert!(
+        (q[0] - 1.0).abs() > 0.1,
+        "the servo published a foreign measurement: {q:?}"
+    );
+
+    // 10 N along x for 4 s, through the simulated sensor's RDT stream
+    let f = 10.0;
+    let mut push = SimPush {
+        wrench: [f, 0.0, 0.0, 0.0, 0.0, 0.0],
+        duration_s: 4.0,
+        ..SimPush::default()
+    };
+    w.push.publish_stamped(&mut push, true).unwrap();
+    // B_d / K = 0.05 s, M_d / B_d = 0.15 s: settled after 3 s; the mean over the last second
+    w.watch_for(Duration::from_secs(3), k0, |_| {});
+    let mut sum = 0.0;
+    let mut lag: f64 = 0.0;
+    let mut samples = 0;
+    w.watch_for(Duration::from_millis(800), k0, |w| {
+        let (x, x_c) = (pose(&w.state.unwrap().pose), pose(&w.reference.unwrap().x));
+        sum += x_c.translation()[0] - x_d.translation()[0];
+        lag = lag.max((x.translation() - x_c.translation()).norm());
+        samples += 1;
+    });
+    let deflection = sum / f64::from(samples);
+    let expected = f / 200.0;
+    eprintln!("deflection {deflection} m (f / K = {expected} m), tracking within {lag} m");
+    assert!(
+        (deflection - expected).abs() < 0.03 * expected,
+        "x_c moved {deflection} m along the push, f / K = {expected} m"
+    );
+    assert!(lag < 5e-3, "the arm behind FRI tracks x_c: {lag} m");
+    assert_eq!(w.not_tracking, 0, "the servo left tracking during the push");
+    // what the servo measured over FRI is where it commanded the arm (one cycle behind)
+    let (c, m) = (w.last_command.unwrap(), w.last_measured.unwrap());
+    for i in 0..7 {
+        assert!(
+            (c.q[i] - m.q[i]).abs() < 0.2 * 0.01,
+            "joint {i}: commanded {} measured {}",
+            c.q[i],
+            m.q[i]
+        );
+    }
+    assert!(w.commands_seen > 1000, "{} commands seen", w.commands_seen);
+    assert_eq!(w.non_finite, 0);
+    assert!(
+        w.max_speed <= 0.2 + 1e-9,
+        "joint speed {} rad/s",
+        w.max_speed
+    );
+    assert!(
+        w.max_step <= 0.2 * 1e-3 + 1e-9,
+        "a command stepped {} rad in one cycle",
+        w.max_step
+    );
+
+    p.stop();
+    let log = p.log("servo");
+    let foreign_counted = count(&log, "foreign");
+    assert!(
+        foreign_counted >= sent * 9 / 10,
+        "{sent} foreign datagrams sent, {foreign_counted} counted:\n{log}"
+    );
+    assert_eq!(count(&log, "malformed"), 0, "{log}");
+    let sim = p.log("sim");
+    assert!(
+        sim.contains("sim: FRI Cmd"),
+        "the cabinet never went to CMD:\n{sim}"
+    );
+    let adm = p.log("admittance");
+    assert!(adm.contains("Net F/T:"), "{adm}");
+}
