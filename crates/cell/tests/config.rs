@@ -156,12 +156,18 @@ fn the_links_are_checked_against_each_other_and_their_addresses() {
 #[test]
 fn the_shipped_hardware_configuration_is_the_same_cell_on_the_real_robot() {
     use cell::config::{Link, SensorLink};
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell-lwr4plus.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/cell-lwr4plus.toml"
+    );
     let hw = CellConfig::load(path).unwrap();
     let (sim_path, _) = shipped();
     let sim = CellConfig::load(&sim_path).unwrap();
     assert!(!hw.cell.simulated && hw.sim.is_none());
-    assert_eq!((hw.cell.link, hw.cell.sensor), (Link::Fri, SensorLink::Netft));
+    assert_eq!(
+        (hw.cell.link, hw.cell.sensor),
+        (Link::Fri, SensorLink::Netft)
+    );
     let (local, cabinet) = hw.fri_addresses().unwrap();
     assert!(!local.ip().is_loopback() && !cabinet.ip().is_loopback());
     // everything but the links, the simulator and the sensor's wrench file is the same cell
