@@ -1,8 +1,9 @@
 //! `cellctl`: the client tool of a dqcell robot cell.
 //!
-//! Today it has `cellctl model`, which evaluates a robot description at a configuration, and
-//! `cellctl admittance`, which runs an admittance law offline on a scenario; the subcommands
-//! that attach to a running cell come with the cell (issues 7 and 10).
+//! Offline: `cellctl model` (a robot description at a configuration), `cellctl admittance` (an
+//! admittance law on a scenario), `cellctl experiment`, `cellctl tool-identify`, `cellctl plot`
+//! (a recording). Attached to a running cell (`attach/`): `list`, `echo`, `hz`, `stats`,
+//! `status`, `goal`, `push`, `record`, `bridge`.
 
 mod admittance_cmd;
 mod attach;
@@ -55,6 +56,13 @@ enum Command {
     Goal(attach::goal_cmd::GoalArgs),
     /// Attach to a simulated cell: push the arm with a wrench for a while.
     Push(attach::push_cmd::PushArgs),
+    /// Attach to a running cell: record topics into an MCAP file (Foxglove, Python's mcap).
+    Record(attach::record_cmd::RecordArgs),
+    /// Plot a recording of `cellctl record` (poses, wrench, joints against time) to PNG.
+    Plot(attach::plot_cmd::PlotArgs),
+    /// Attach to a running cell: serve it live to Foxglove over WebSocket (poses as frame
+    /// transforms, wrench, joints, errors, statistics, status).
+    Bridge(attach::bridge_cmd::BridgeArgs),
 }
 
 /// A failure the user can act on, and the exit status it gets.
@@ -118,6 +126,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Status(args) => attach::status_cmd::run(&args),
         Command::Goal(args) => attach::goal_cmd::run(&args),
         Command::Push(args) => attach::push_cmd::run(&args),
+        Command::Record(args) => attach::record_cmd::run(&args),
+        Command::Plot(args) => attach::plot_cmd::run(&args),
+        Command::Bridge(args) => attach::bridge_cmd::run(&args),
     }
 }
 

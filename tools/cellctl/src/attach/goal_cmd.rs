@@ -104,12 +104,12 @@ fn resolve(config: &Path, path: &str) -> PathBuf {
     }
 }
 
-/// The reach sphere of the robot of configuration `config`; `Err` says why it could not be
-/// read.
+/// The serial arm of configuration `config` (its `[cell] robot` description, relative to the
+/// configuration's folder); `Err` says why it could not be read.
 ///
 /// # Errors
 /// The configuration or the description cannot be read or is not a serial chain.
-pub fn reach_of(config: &str) -> Result<Reach, String> {
+pub fn serial_chain_of(config: &str) -> Result<model::SerialChain, String> {
     let text = std::fs::read_to_string(config).map_err(|e| format!("{config}: {e}"))?;
     let value: toml::Table = toml::from_str(&text).map_err(|e| format!("{config}: {e}"))?;
     let robot = value
@@ -121,9 +121,18 @@ pub fn reach_of(config: &str) -> Result<Reach, String> {
     let path = path.to_string_lossy();
     let desc = model::description::load(&mut FsSource, &path).map_err(|e| e.to_string())?;
     match desc.robot {
-        Robot::Serial(chain) => Ok(chain_reach(chain.params())),
+        Robot::Serial(chain) => Ok(chain),
         Robot::BimanualMobile(_) => Err(format!("{path}: not a fixed serial arm")),
     }
+}
+
+/// The reach sphere of the robot of configuration `config`; `Err` says why it could not be
+/// read.
+///
+/// # Errors
+/// The configuration or the description cannot be read or is not a serial chain.
+pub fn reach_of(config: &str) -> Result<Reach, String> {
+    serial_chain_of(config).map(|chain| chain_reach(chain.params()))
 }
 
 /// Parses and validates the target; returns the goal message (not yet stamped).

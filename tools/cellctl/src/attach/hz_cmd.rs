@@ -14,7 +14,8 @@ use crate::CliError;
 #[command(
     after_help = "Examples:\n  cellctl hz state\n  cellctl hz ft/raw --for 5s\n\n\
 Gaps are counted per publisher from the header's sequence numbers (heartbeats per sender; \
-the other multi-writer topics, goal and sim/push, as one stream). Intervals are between the \
+the other multi-writer topics, goal and sim/push, as one stream). On reference and wrench the \
+sequence is the servo cycle they answer, so their gaps are shown as cycle gaps, not losses. Intervals are between the \
 publishers' own timestamps, so they do not depend on when cellctl woke up.\n\n\
 Exit status: 0 ok, 1 output failed, 2 bad input, 3 no such cell."
 )]
@@ -66,11 +67,16 @@ fn hz<T: Topic + Stream>(
             let secs = w_start.elapsed().as_secs_f64().max(1e-9);
             let ms =
                 |v: Option<u64>| v.map_or("-".to_string(), |n| format!("{:.3}", n as f64 * 1e-6));
+            let lost = if super::gaps_are_losses(name) {
+                format!("lost {}", w.lost)
+            } else {
+                // the sequence is the servo cycle answered: gaps are no losses
+                format!("cycle gaps {}", w.lost)
+            };
             let line = format!(
-                "{name}: {:9.1} Hz  {:6} msgs  lost {}{}  interval min {} ms max {} ms  ({} publisher(s))",
+                "{name}: {:9.1} Hz  {:6} msgs  {lost}{}  interval min {} ms max {} ms  ({} publisher(s))",
                 w.messages as f64 / secs,
                 w.messages,
-                w.lost,
                 if w.out_of_order > 0 {
                     format!(" (out of order or restarted: {})", w.out_of_order)
                 } else {
@@ -91,10 +97,15 @@ fn hz<T: Topic + Stream>(
         if done {
             let secs = start.elapsed().as_secs_f64().max(1e-9);
             emit(&format!(
-                "{name}: total {} msgs in {:.1} s ({:.1} Hz), lost {}",
+                "{name}: total {} msgs in {:.1} s ({:.1} Hz), {} {}",
                 total.messages,
                 secs,
                 total.messages as f64 / secs,
+                if super::gaps_are_losses(name) {
+                    "lost"
+                } else {
+                    "cycle gaps (the sequence is the servo cycle: not losses)"
+                },
                 total.lost
             ))?;
             return Ok(());

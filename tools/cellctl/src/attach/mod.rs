@@ -1,5 +1,6 @@
 //! The subcommands that attach to a running cell over iceoryx2 (issue 10): `list`, `echo`,
-//! `hz`, `stats`, `status`, `goal`, `push`.
+//! `hz`, `stats`, `status`, `goal`, `push`, `record`, `bridge`; and `plot`, which reads what
+//! `record` wrote.
 //!
 //! A client only subscribes, and publishes only on the client topics (`goal`, `sim/push`): it
 //! never waits inside a cell's loop, and a slow client loses samples (the cell's topics
@@ -8,12 +9,16 @@
 //! Exit codes: 0 ok, 1 standard output failed, 2 bad input (arguments, a refused goal or
 //! push), 3 no such cell (no process of that cell name is alive).
 
+pub mod bridge_cmd;
 pub mod decode;
 pub mod echo_cmd;
 pub mod goal_cmd;
 pub mod hz_cmd;
+pub mod jsonschema;
 pub mod list_cmd;
+pub mod plot_cmd;
 pub mod push_cmd;
+pub mod record_cmd;
 pub mod stats_cmd;
 pub mod status_cmd;
 
@@ -288,6 +293,102 @@ impl Stream for bus::SupervisorCommand {}
 impl Stream for bus::CellStatus {}
 impl Stream for bus::SimPush {}
 
+/// A received message of any topic, type-erased, for the commands that read many topics at
+/// once (`record`, `bridge`).
+pub trait AnyMessage: Send {
+    /// Its JSON object ([`decode::Decode::json`]).
+    fn json(&self) -> serde_json::Value;
+    /// Its header.
+    fn header(&self) -> bus::Header;
+    /// Its publisher key ([`Stream`]).
+    fn stream(&self) -> u32;
+    /// For a typed look at it (`downcast_ref`).
+    fn as_any(&self) -> &dyn std::any::Any;
+}
+
+impl<T: bus::Topic + decode::Decode + Stream + Send> AnyMessage for T {
+    fn json(&self) -> serde_json::Value {
+        decode::Decode::json(self)
+    }
+    fn header(&self) -> bus::Header {
+        *bus::Topic::header(self)
+    }
+    fn stream(&self) -> u32 {
+        Stream::stream(self)
+    }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+/// A subscriber of one topic whose messages come out type-erased.
+pub trait Poll {
+    /// Takes every pending message, appending it to `out`; returns how many.
+    ///
+    /// # Errors
+    /// The port failed.
+    fn poll(&mut self, out: &mut Vec<Box<dyn AnyMessage>>) -> Result<usize, CliError>;
+}
+
+struct Port<T: bus::Topic>(bus::Subscriber<T>);
+
+impl<T: bus::Topic + decode::Decode + Stream + Send> Poll for Port<T> {
+    fn poll(&mut self, out: &mut Vec<Box<dyn AnyMessage>>) -> Result<usize, CliError> {
+        self.0
+            .for_each(|m| out.push(Box::new(*m)))
+            .map_err(port_error)
+    }
+}
+
+/// A subscriber of topic `name` (a name of `bus::TOPICS`), type-erased.
+///
+/// # Errors
+/// An unknown topic (2), the port could not be made (1).
+pub fn subscribe_any(cell: &Cell, name: &str) -> Result<Box<dyn Poll>, CliError> {
+    crate::with_topic!(name, T => {
+        let sub = cell.subscriber::<T>().map_err(port_error)?;
+        Ok(Box::new(Port::<T>(sub)) as Box<dyn Poll>)
+    }, _ => Err(input(format!("unknown topic \"{name}\"; the topics are: {}", topic_names()))))
+}
+
+/// Topics whose header sequence is not a per-publisher counter: the admittance stamps the
+/// reference and the wrench state with the servo cycle they answer (`crates/cell/src/runtime.rs`,
+/// for lockstep's ages in cycles), so it steps by the servo-to-admittance rate ratio and a gap
+/// there is not a lost sample. (`bus::Header::sequence` documents a counter; the cell does not
+/// keep to it on these two topics.)
+pub const CYCLE_STAMPED: [&str; 2] = ["reference", "wrench"];
+
+/// True iff topic `name`'s sequence gaps count lost samples (not [`CYCLE_STAMPED`]).
+#[must_use]
+pub fn gaps_are_losses(name: &str) -> bool {
+    !CYCLE_STAMPED.contains(&name)
+}
+
+/// Samples lost on one topic, from the gaps in the header's sequence numbers per publisher.
+#[derive(Debug, Default, Clone)]
+pub struct Gaps {
+    last: std::collections::HashMap<u32, u64>,
+    /// Sequence numbers skipped: samples the publisher sent that this reader never got.
+    pub lost: u64,
+    /// Messages whose sequence number was not above the last one of their publisher (a
+    /// restarted publisher, or a late history sample).
+    pub out_of_order: u64,
+}
+
+impl Gaps {
+    /// Counts message `sequence` of publisher `stream`.
+    pub fn see(&mut self, stream: u32, sequence: u64) {
+        if let Some(&last) = self.last.get(&stream) {
+            if sequence > last {
+                self.lost += sequence - last - 1;
+            } else {
+                self.out_of_order += 1;
+            }
+        }
+        self.last.insert(stream, sequence);
+    }
+}
+
 /// The sleep between two polls of a subscriber when nothing was pending: short, so that a
 /// 1 kHz topic with a buffer of 4 to 8 samples loses none at low load.
 pub const POLL: Duration = Duration::from_micros(200);
@@ -328,6 +429,20 @@ mod tests {
         assert!(parse_numbers("--f", "1,2", 3).is_err());
         assert!(parse_numbers("--f", "1,nan,3", 3).is_err());
         assert!(parse_numbers("--f", "1,x,3", 3).is_err());
+    }
+
+    #[test]
+    fn gaps_count_skipped_sequence_numbers_per_publisher() {
+        let mut g = Gaps::default();
+        for s in [1, 2, 3, 6, 7] {
+            g.see(0, s);
+        }
+        g.see(1, 100);
+        g.see(1, 101);
+        assert_eq!(g.lost, 2);
+        assert_eq!(g.out_of_order, 0);
+        g.see(0, 2);
+        assert_eq!(g.out_of_order, 1);
     }
 
     #[test]
