@@ -155,6 +155,7 @@ struct Client {
     status: bus::Subscriber<CellStatus>,
     push: bus::Publisher<SimPush>,
     goal: bus::Publisher<Goal>,
+    operator: bus::Publisher<bus::OperatorCommand>,
     state: Option<RobotState>,
     reference: Option<CompliantReference>,
     running: bool,
@@ -171,6 +172,7 @@ impl Client {
             status: cell.subscriber().unwrap(),
             push: cell.publisher().unwrap(),
             goal: cell.publisher().unwrap(),
+            operator: cell.publisher().unwrap(),
             state: None,
             reference: None,
             running: false,
@@ -391,10 +393,11 @@ fn a_restarted_admittance_starts_at_the_measured_pose() {
     assert!(off < 1e-3, "reaches the goal again: {off} m away");
 }
 
-/// A wrench beyond the supervisor's force limit (150 N by default) holds the cell, and the
+/// A wrench beyond the supervisor's force limit (150 N by default) stops the cell (a hold that
+/// lasts until an operator's reset, even after the force has gone), and the
 /// status says which limit, with the limit and the value.
 #[test]
-fn a_force_beyond_the_limit_holds_the_cell_with_its_cause() {
+fn a_force_beyond_the_limit_stops_the_cell_with_its_cause_until_a_reset() {
     let name = unique("force");
     let cfg = config(&name);
     let _p = Processes::start(&cfg, &name);
@@ -407,10 +410,12 @@ fn a_force_beyond_the_limit_holds_the_cell_with_its_cause() {
         duration_s: 5.0,
         ..SimPush::default()
     };
+    let k_push = c.cycle();
     c.push.publish_stamped(&mut push, true).unwrap();
-    c.until("the supervisor's hold", Duration::from_secs(60), |c| {
+    // a force beyond its limit stops the cell (docs/safety.md): hold until an operator's reset
+    c.until("the supervisor's stop", Duration::from_secs(60), |c| {
         c.last_status
-            .is_some_and(|s| s.state == CellStatus::HOLDING && (430..440).contains(&s.cause))
+            .is_some_and(|s| s.state == CellStatus::STOPPED && (430..440).contains(&s.cause))
     });
     let s = c.last_status.unwrap();
     assert_eq!(s.limit, 150.0, "{}", s.text());
@@ -421,5 +426,21 @@ fn a_force_beyond_the_limit_holds_the_cell_with_its_cause() {
     );
     c.until("the servo's hold", Duration::from_secs(60), |c| {
         c.state.is_some_and(|s| s.mode == RobotState::HOLDING)
+    });
+    // the push is over (5 s of the simulator's time): still stopped, until the operator resets
+    c.until("the push's end", Duration::from_secs(120), |c| {
+        c.cycle() > k_push + 6000
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    c.poll();
+    let s = c.last_status.unwrap();
+    assert_eq!(s.state, CellStatus::STOPPED, "{}", s.text());
+    let mut reset = bus::OperatorCommand {
+        command: bus::OperatorCommand::RESET,
+        ..bus::OperatorCommand::default()
+    };
+    c.operator.publish_stamped(&mut reset, true).unwrap();
+    c.until("running after the reset", Duration::from_secs(60), |c| {
+        c.running && c.state.is_some_and(|s| s.mode == RobotState::TRACKING)
     });
 }

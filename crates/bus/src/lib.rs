@@ -47,9 +47,9 @@ pub use error::{
     StaleCleanupError,
 };
 pub use messages::{
-    CellStatus, CompliantReference, CycleStats, FtSample, Goal, Header, Heartbeat, JointCommand,
-    JointMeasurement, Layout, MAX_JOINTS, Process, RobotState, STATUS_TEXT_LEN, SimPush,
-    SupervisorCommand, WrenchState,
+    AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
+    Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
+    Process, RobotState, STATUS_TEXT_LEN, SimFault, SimPush, SupervisorCommand, WrenchState,
 };
 pub use topic::{
     EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS, PROTOCOL_VERSION, SERVICE_PREFIX,

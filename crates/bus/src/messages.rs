@@ -511,6 +511,116 @@ message! {
     }
 }
 
+message! {
+    /// Client tools -> supervisor and admittance: an operator's command. The supervisor takes
+    /// [`OperatorCommand::HOLD`], [`OperatorCommand::RESUME`] and [`OperatorCommand::RESET`];
+    /// the admittance [`OperatorCommand::TARE`] and [`OperatorCommand::TOOL`].
+    pub struct OperatorCommand : type_name "dqcell::OperatorCommand/v1", version 1 {
+        /// Sequence, timestamp, validity.
+        pub header: Header,
+        /// What to do.
+        pub command: u32,
+        /// Zero.
+        pub reserved: u32,
+        /// Arguments: [`OperatorCommand::TOOL`]: mass (kg), centre of mass x, y, z in the
+        /// sensor frame (m); zero otherwise.
+        pub values: [f64; 8],
+    }
+}
+
+impl OperatorCommand {
+    /// Hold the cell until [`OperatorCommand::RESUME`].
+    pub const HOLD: u32 = 1;
+    /// Release an operator's hold.
+    pub const RESUME: u32 = 2;
+    /// Clear the latched stops (the cell runs again once no limit is crossed).
+    pub const RESET: u32 = 3;
+    /// Tare the wrench pipeline (the tool's weight accounted for).
+    pub const TARE: u32 = 4;
+    /// A tool change: `values[0]` mass, `values[1..4]` centre of mass.
+    pub const TOOL: u32 = 5;
+}
+
+message! {
+    /// Admittance -> supervisor: the law's energy account for the passivity monitor
+    /// (Theorem 4.1): `dE/dt = P - zeta^T B_d zeta <= P`.
+    pub struct AdmittanceEnergy : type_name "dqcell::AdmittanceEnergy/v1", version 1 {
+        /// Sequence (the servo cycle answered), timestamp, validity.
+        pub header: Header,
+        /// The stored energy `E = K + U` now, J.
+        pub energy: f64,
+        /// The power the wrench puts in through the port, `-zeta^T I# varsigma^c`, W.
+        pub port_power: f64,
+        /// The work put in through the port since the process started, J.
+        pub port_work: f64,
+        /// The energy the law itself generated since the process started: the sum over its
+        /// steps of `dE - port work` (resets of the law, which restart its state, not counted),
+        /// J. A passive law keeps it from rising.
+        pub generated: f64,
+        /// When the admittance process started (monotonic ns): a new value is a new account.
+        pub started_ns: u64,
+    }
+}
+
+message! {
+    /// Client tools -> admittance: a new gain set for the running law (validated; a refused
+    /// set leaves the running one).
+    pub struct AdmittanceGains : type_name "dqcell::AdmittanceGains/v1", version 1 {
+        /// Sequence, timestamp, validity.
+        pub header: Header,
+        /// [`AdmittanceGains::ACLOG`], [`AdmittanceGains::ACLOG_ONLY`] or
+        /// [`AdmittanceGains::ACIM`]; must be the running law.
+        pub law: u32,
+        /// Zero.
+        pub reserved: u32,
+        /// The inertia's diagonal, rotation first.
+        pub inertia: [f64; 6],
+        /// The damping's diagonal, rotation first.
+        pub damping: [f64; 6],
+        /// The stiffness's diagonal, rotation first (ACLog, ACIm: `K_phi` then `K_p`).
+        pub stiffness: [f64; 6],
+    }
+}
+
+impl AdmittanceGains {
+    /// `law`: ACLog (4.20).
+    pub const ACLOG: u32 = 0;
+    /// `law`: ACLogOnly (4.2).
+    pub const ACLOG_ONLY: u32 = 1;
+    /// `law`: ACIm (D.1).
+    pub const ACIM: u32 = 2;
+}
+
+message! {
+    /// Client tools and tests -> simulator: a fault of the simulated wrist sensor.
+    pub struct SimFault : type_name "dqcell::SimFault/v1", version 1 {
+        /// Sequence, timestamp, validity.
+        pub header: Header,
+        /// [`SimFault::NAN`], [`SimFault::INFINITE`], [`SimFault::SPIKE`],
+        /// [`SimFault::FREEZE`] or [`SimFault::BIAS_STEP`].
+        pub kind: u32,
+        /// Zero.
+        pub reserved: u32,
+        /// The spike or the bias step, `[f; m]`, sensor frame, N and N m.
+        pub value: [f64; 6],
+        /// How long (NaN, infinity, freeze), s.
+        pub duration_s: f64,
+    }
+}
+
+impl SimFault {
+    /// Every channel NaN for `duration_s` (the simulator's topic; RDT carries integers).
+    pub const NAN: u32 = 1;
+    /// Every channel +infinity for `duration_s` (RDT: saturated counts instead).
+    pub const INFINITE: u32 = 2;
+    /// `value` added to one sample.
+    pub const SPIKE: u32 = 3;
+    /// No new sample for `duration_s` (the sensor's sequence does not advance).
+    pub const FREEZE: u32 = 4;
+    /// `value` added to every sample from now on.
+    pub const BIAS_STEP: u32 = 5;
+}
+
 /// The processes of a cell.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -6,8 +6,9 @@ use core::fmt::Debug;
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::messages::{
-    CellStatus, CompliantReference, FtSample, Goal, Header, Heartbeat, JointCommand,
-    JointMeasurement, Layout, RobotState, SimPush, SupervisorCommand, WrenchState,
+    AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, FtSample, Goal, Header,
+    Heartbeat, JointCommand, JointMeasurement, Layout, OperatorCommand, RobotState, SimFault,
+    SimPush, SupervisorCommand, WrenchState,
 };
 
 /// Bumped by hand when the conventions of the bus change for every message at once (the
@@ -152,7 +153,7 @@ impl TopicInfo {
 }
 
 /// Every topic of a cell.
-pub const TOPICS: [TopicInfo; 11] = [
+pub const TOPICS: [TopicInfo; 15] = [
     TopicInfo::of::<JointCommand>(),
     TopicInfo::of::<JointMeasurement>(),
     TopicInfo::of::<FtSample>(),
@@ -164,6 +165,10 @@ pub const TOPICS: [TopicInfo; 11] = [
     TopicInfo::of::<CellStatus>(),
     TopicInfo::of::<Heartbeat>(),
     TopicInfo::of::<SimPush>(),
+    TopicInfo::of::<OperatorCommand>(),
+    TopicInfo::of::<AdmittanceEnergy>(),
+    TopicInfo::of::<AdmittanceGains>(),
+    TopicInfo::of::<SimFault>(),
 ];
 
 macro_rules! topic {
@@ -202,3 +207,7 @@ topic!(SupervisorCommand, "supervisor/command", history 1, buffer 8, publishers 
 topic!(CellStatus, "status", history 1, buffer 8, publishers 1);
 topic!(Heartbeat, "heartbeat", history 0, buffer 16, publishers 8);
 topic!(SimPush, "sim/push", history 0, buffer 8, publishers 4);
+topic!(OperatorCommand, "operator", history 0, buffer 8, publishers 4);
+topic!(AdmittanceEnergy, "admittance/energy", history 0, buffer 16, publishers 1);
+topic!(AdmittanceGains, "admittance/gains", history 1, buffer 4, publishers 4);
+topic!(SimFault, "sim/fault", history 0, buffer 8, publishers 4);

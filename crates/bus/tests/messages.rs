@@ -5,9 +5,10 @@ mod common;
 use core::mem::{align_of, offset_of, size_of};
 
 use bus::{
-    CellStatus, CompliantReference, CycleStats, FtSample, Goal, Header, Heartbeat, JointCommand,
-    JointMeasurement, Layout, MAX_JOINTS, Process, RobotState, STATUS_TEXT_LEN, SimPush,
-    SupervisorCommand, TOPICS, Topic, WrenchState, layout_hash, monotonic_ns,
+    AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
+    Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
+    Process, RobotState, STATUS_TEXT_LEN, SimFault, SimPush, SupervisorCommand, TOPICS, Topic,
+    WrenchState, layout_hash, monotonic_ns,
 };
 use common::Values;
 
@@ -48,6 +49,10 @@ fn every_message_has_its_size_and_no_padding() {
     assert_contiguous::<CellStatus>(152);
     assert_contiguous::<Heartbeat>(96);
     assert_contiguous::<SimPush>(80);
+    assert_contiguous::<OperatorCommand>(96);
+    assert_contiguous::<AdmittanceEnergy>(64);
+    assert_contiguous::<AdmittanceGains>(176);
+    assert_contiguous::<SimFault>(88);
 }
 
 #[test]
@@ -105,14 +110,31 @@ fn history_and_writers_per_topic() {
         .collect();
     assert_eq!(
         history,
-        ["state", "reference", "goal", "supervisor/command", "status"]
+        [
+            "state",
+            "reference",
+            "goal",
+            "supervisor/command",
+            "status",
+            "admittance/gains"
+        ]
     );
     let many: Vec<_> = TOPICS
         .iter()
         .filter(|t| t.settings.max_publishers > 1)
         .map(|t| t.name)
         .collect();
-    assert_eq!(many, ["goal", "heartbeat", "sim/push"]);
+    assert_eq!(
+        many,
+        [
+            "goal",
+            "heartbeat",
+            "sim/push",
+            "operator",
+            "admittance/gains",
+            "sim/fault"
+        ]
+    );
 }
 
 /// A layout change is a protocol change: every process and client tool must be rebuilt. When
@@ -125,7 +147,7 @@ fn layout_hashes_are_pinned() {
         .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
     assert_eq!(
         format!("{combined:016x}"),
-        "4cd571d46fccc664",
+        "1186ce721ddd6e1c",
         "{:#?}",
         TOPICS
             .iter()

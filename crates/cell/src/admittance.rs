@@ -183,6 +183,42 @@ impl Law {
             Law::Im(a) => a.energy(),
         }
     }
+
+    /// The displacement `x_cd` and the dual velocity `zeta` (vec6 `[omega; dp]`).
+    fn state(&self) -> (UnitDualQuat, Vec6) {
+        match self {
+            Law::Log(a) => (*a.displacement(), *a.dual_velocity()),
+            Law::LogOnly(a) => (a.displacement(), a.dual_velocity()),
+            Law::Im(a) => (*a.displacement(), *a.dual_velocity()),
+        }
+    }
+
+    /// The same law with new gains, in the state of `self` (ACLogOnly keeps `y` and `dy`).
+    fn with_gains_of(&self, next: Law) -> Result<Law, LawError> {
+        let mut next = next;
+        match (self, &mut next) {
+            (Law::Log(a), Law::Log(b)) => b.reset(*a.displacement(), *a.dual_velocity()),
+            (Law::Im(a), Law::Im(b)) => b.reset(*a.displacement(), *a.dual_velocity()),
+            (Law::LogOnly(a), Law::LogOnly(b)) => b.reset(a.displacement(), *a.log_rate()),
+            _ => {
+                return Err(LawError(
+                    "a gain set must be for the running law (the law itself is not switched while \
+                     running)"
+                        .into(),
+                ));
+            }
+        }
+        Ok(next)
+    }
+}
+
+/// The power a wrench puts into the law through its port over a step, from the dual
+/// velocities before and after it (trapezoid): `-zeta^T I# varsigma^c dt` (the supply rate of
+/// Theorem 4.1; `I#` swaps force and moment).
+fn port_work(z0: &Vec6, z1: &Vec6, wrench_c: &PureDualQuat, dt: f64) -> f64 {
+    let w = wrench_c.vec6();
+    let flipped = Vec6::from([w[3], w[4], w[5], w[0], w[1], w[2]]);
+    -((z0 + z1) * 0.5).dot(&flipped) * dt
 }
 
 /// The inputs of one admittance cycle.
@@ -211,6 +247,13 @@ pub struct AdmittanceOutput {
     pub last_error: Option<WrenchStepError>,
     /// The law's stored energy (kinetic plus potential) (J).
     pub energy: f64,
+    /// The power the wrench put in through the port this step (W).
+    pub port_power: f64,
+    /// The work put in through the port since the core started (J).
+    pub port_work: f64,
+    /// The energy the law generated since the core started: the sum of `dE - port work` over
+    /// its steps and gain changes (resets excluded) (J). Theorem 4.1: it does not rise.
+    pub generated: f64,
 }
 
 /// Why a cycle was refused (the state is left as it was).
@@ -253,6 +296,8 @@ pub struct AdmittanceCore {
     compensated: Option<CompensatedWrench>,
     last_error: Option<WrenchStepError>,
     taring: bool,
+    port_work: f64,
+    generated: f64,
 }
 
 impl AdmittanceCore {
@@ -282,7 +327,26 @@ impl AdmittanceCore {
             compensated: None,
             last_error: None,
             taring: false,
+            port_work: 0.0,
+            generated: 0.0,
         })
+    }
+
+    /// Replaces the law's gains by `law`'s, keeping its state (displacement and velocity), so
+    /// that `x_c` does not jump. Refused, with the running gains kept, when `law` does not
+    /// validate or is another law. A gain change that raises the stored energy (a stiffer
+    /// spring while deflected) is energy the law generated: it is added to `generated`, where
+    /// the passivity monitor sees it.
+    pub fn set_gains(&mut self, law: &AdmittanceLaw) -> Result<(), LawError> {
+        let next = self.law.with_gains_of(Law::new(law)?)?;
+        let before = self.law.energy();
+        let after = next.energy();
+        if !after.is_finite() {
+            return Err(LawError("the new gains give a non-finite energy".into()));
+        }
+        self.law = next;
+        self.generated += after - before;
+        Ok(())
     }
 
     /// Tares the sensor before the first motion: until the tare has been averaged and blended
@@ -369,6 +433,12 @@ impl AdmittanceCore {
         } else {
             PureDualQuat::ZERO
         };
+        // the energy account across the step (Theorem 4.1): the supply through the port, and
+        // what the law itself added
+        let (x_cd0, z0) = self.law.state();
+        let e0 = self.law.energy();
+        let r_c = (desired.x * x_cd0.inverse()).rotation();
+        let wrench_c = control::admittance::wrench_in_compliant_frame(&r_c, &x.rotation(), &wrench);
         let reference = self
             .law
             .step(
@@ -380,6 +450,13 @@ impl AdmittanceCore {
                 dt,
             )
             .map_err(AdmittanceCycleError::Law)?;
+        let (_, z1) = self.law.state();
+        let work = port_work(&z0, &z1, &wrench_c, dt);
+        let e1 = self.law.energy();
+        if work.is_finite() && e1.is_finite() && e0.is_finite() {
+            self.port_work += work;
+            self.generated += e1 - e0 - work;
+        }
         Ok(AdmittanceOutput {
             reference,
             desired,
@@ -387,7 +464,10 @@ impl AdmittanceCore {
             raw: self.raw,
             compensated: self.compensated,
             last_error: self.last_error,
-            energy: self.law.energy(),
+            energy: e1,
+            port_power: work / dt,
+            port_work: self.port_work,
+            generated: self.generated,
         })
     }
 

@@ -192,6 +192,9 @@ pub struct ServoSection {
     /// The hold's deceleration (rad/s^2) in position mode.
     #[serde(default = "default_deceleration")]
     pub hold_deceleration: f64,
+    /// A hold brings the arm to rest within this time (s), along its path.
+    #[serde(default = "default_hold_time")]
+    pub hold_time_s: f64,
     /// How old the supervisor's last `run` may be before the servo holds (s).
     #[serde(default = "default_supervisor_timeout")]
     pub supervisor_timeout_s: f64,
@@ -211,6 +214,9 @@ fn one() -> f64 {
 }
 fn default_deceleration() -> f64 {
     2.0
+}
+fn default_hold_time() -> f64 {
+    0.2
 }
 fn default_supervisor_timeout() -> f64 {
     0.2
@@ -283,6 +289,74 @@ pub struct SupervisorSection {
     /// ... when the compensated moment's norm passes this (N m).
     #[serde(default = "default_moment")]
     pub moment: f64,
+    /// ... when a measured joint torque passes this (N m, per joint; the LWR4+'s rated
+    /// torques by default; empty: not checked).
+    #[serde(default = "default_joint_torque")]
+    pub joint_torque: Vec<f64>,
+    /// ... when the end-effector moves faster than this (m/s; a collaborative 0.25 by default).
+    #[serde(default = "default_linear_speed")]
+    pub linear_speed: f64,
+    /// ... when it turns faster than this (rad/s).
+    #[serde(default = "default_angular_speed")]
+    pub angular_speed: f64,
+    /// ... when x_c is farther than this from x_d (m): the admittance has given way further
+    /// than the task allows.
+    #[serde(default = "default_deviation")]
+    pub deviation: f64,
+    /// ... when x_c is turned further than this from x_d (rad).
+    #[serde(default = "default_deviation_angle")]
+    pub deviation_angle: f64,
+    /// ... when the compensated force changes faster than this (N/s): a spike or a hit.
+    #[serde(default = "default_force_rate")]
+    pub force_rate: f64,
+    /// ... when the compensated moment changes faster than this (N m/s).
+    #[serde(default = "default_moment_rate")]
+    pub moment_rate: f64,
+    /// The passivity monitor's window (s) ...
+    #[serde(default = "default_passivity_window")]
+    pub passivity_window_s: f64,
+    /// ... and the most energy the admittance may generate over it (J).
+    #[serde(default = "default_passivity_threshold")]
+    pub passivity_threshold_j: f64,
+    /// Freshness: the newest robot state, reference, wrench state, raw F/T sample and energy
+    /// account may be at most this old (s) once the topic has spoken.
+    #[serde(default = "default_topic_deadline")]
+    pub topic_deadline_s: f64,
+    /// How the cell reacts to each kind of breach.
+    #[serde(default)]
+    pub reactions: crate::supervisor::Reactions,
+}
+
+fn default_joint_torque() -> Vec<f64> {
+    // the LWR4+'s maximum joint torques (N m)
+    vec![176.0, 176.0, 100.0, 100.0, 100.0, 38.0, 38.0]
+}
+fn default_linear_speed() -> f64 {
+    0.25
+}
+fn default_angular_speed() -> f64 {
+    1.0
+}
+fn default_deviation() -> f64 {
+    0.2
+}
+fn default_deviation_angle() -> f64 {
+    0.5
+}
+fn default_force_rate() -> f64 {
+    5000.0
+}
+fn default_moment_rate() -> f64 {
+    500.0
+}
+fn default_passivity_window() -> f64 {
+    1.0
+}
+fn default_passivity_threshold() -> f64 {
+    0.1
+}
+fn default_topic_deadline() -> f64 {
+    0.1
 }
 
 fn default_joint_margin() -> f64 {
@@ -318,6 +392,17 @@ impl Default for SupervisorSection {
             workspace: default_workspace(),
             force: default_force(),
             moment: default_moment(),
+            joint_torque: default_joint_torque(),
+            linear_speed: default_linear_speed(),
+            angular_speed: default_angular_speed(),
+            deviation: default_deviation(),
+            deviation_angle: default_deviation_angle(),
+            force_rate: default_force_rate(),
+            moment_rate: default_moment_rate(),
+            passivity_window_s: default_passivity_window(),
+            passivity_threshold_j: default_passivity_threshold(),
+            topic_deadline_s: default_topic_deadline(),
+            reactions: crate::supervisor::Reactions::default(),
         }
     }
 }
@@ -610,6 +695,7 @@ impl CellConfig {
             self.servo.hold_deceleration,
             "rad/s^2",
         )?;
+        positive("servo", "hold_time_s", self.servo.hold_time_s, "s")?;
         positive(
             "servo",
             "supervisor_timeout_s",
@@ -645,6 +731,49 @@ impl CellConfig {
         positive("supervisor", "joint_speed", sup.joint_speed, "rad/s")?;
         positive("supervisor", "force", sup.force, "N")?;
         positive("supervisor", "moment", sup.moment, "N m")?;
+        positive("supervisor", "linear_speed", sup.linear_speed, "m/s")?;
+        positive("supervisor", "angular_speed", sup.angular_speed, "rad/s")?;
+        positive("supervisor", "deviation", sup.deviation, "m")?;
+        positive("supervisor", "deviation_angle", sup.deviation_angle, "rad")?;
+        positive("supervisor", "force_rate", sup.force_rate, "N/s")?;
+        positive("supervisor", "moment_rate", sup.moment_rate, "N m/s")?;
+        positive(
+            "supervisor",
+            "passivity_window_s",
+            sup.passivity_window_s,
+            "s",
+        )?;
+        positive(
+            "supervisor",
+            "passivity_threshold_j",
+            sup.passivity_threshold_j,
+            "J",
+        )?;
+        positive("supervisor", "topic_deadline_s", sup.topic_deadline_s, "s")?;
+        if sup.passivity_window_s * self.supervisor.rate_hz
+            > crate::supervisor::PASSIVITY_SAMPLES as f64 - 1.0
+        {
+            return Err(fail(
+                "supervisor",
+                "passivity_window_s",
+                format!(
+                    "{} s holds more than {} supervisor cycles",
+                    sup.passivity_window_s,
+                    crate::supervisor::PASSIVITY_SAMPLES - 1
+                ),
+            ));
+        }
+        if let Some(t) = sup
+            .joint_torque
+            .iter()
+            .find(|t| !(t.is_finite() && **t > 0.0))
+        {
+            return Err(fail(
+                "supervisor",
+                "joint_torque",
+                format!("{t}: every joint's limit must be > 0 N m"),
+            ));
+        }
         let w = &sup.workspace;
         if !(w.iter().all(|v| v.is_finite()) && w[0] < w[1] && w[2] < w[3] && w[4] < w[5]) {
             return Err(fail(

@@ -27,7 +27,7 @@ enum Kind {
 }
 
 /// Why a goal was refused; the goal in effect stays.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum GoalError {
     /// A value is not finite.
     NotFinite,
@@ -35,7 +35,51 @@ pub enum GoalError {
     NotUnit,
     /// The duration is not positive (or not finite).
     BadDuration,
+    /// The pose is outside the workspace box along `axis` (0, 1, 2 = x, y, z).
+    OutsideWorkspace {
+        /// The axis.
+        axis: usize,
+        /// The coordinate (m).
+        value: f64,
+    },
+    /// A trajectory sample moves faster than the limit (m/s or rad/s).
+    TooFast {
+        /// Its speed.
+        speed: f64,
+        /// The limit.
+        limit: f64,
+    },
 }
+
+/// What a goal may ask for (the supervisor's workspace box and end-effector speeds): a target
+/// outside the box is refused; a move too fast for the speeds is slowed down to them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GoalLimits {
+    /// `(min, max)` per axis of the position (m).
+    pub workspace: [(f64, f64); 3],
+    /// The largest linear speed (m/s).
+    pub linear_speed: f64,
+    /// The largest angular speed (rad/s).
+    pub angular_speed: f64,
+}
+
+impl GoalLimits {
+    fn check_inside(&self, x: &UnitDualQuat) -> Result<(), GoalError> {
+        let p = x.translation();
+        for (axis, &(lo, hi)) in self.workspace.iter().enumerate() {
+            if !(p[axis] >= lo && p[axis] <= hi) {
+                return Err(GoalError::OutsideWorkspace {
+                    axis,
+                    value: p[axis],
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The minimum-jerk timing's peak of `ds/dt` is `1.875 / T`.
+const MIN_JERK_PEAK: f64 = 1.875;
 
 impl core::fmt::Display for GoalError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
@@ -43,6 +87,15 @@ impl core::fmt::Display for GoalError {
             GoalError::NotFinite => write!(f, "goal refused: a value is not finite"),
             GoalError::NotUnit => write!(f, "goal refused: the pose is not a unit dual quaternion"),
             GoalError::BadDuration => write!(f, "goal refused: the duration must be > 0 s"),
+            GoalError::OutsideWorkspace { axis, value } => write!(
+                f,
+                "goal refused: {} = {value:.3} m is outside the workspace box",
+                ["x", "y", "z"].get(*axis).unwrap_or(&"?")
+            ),
+            GoalError::TooFast { speed, limit } => write!(
+                f,
+                "goal refused: the sample moves at {speed:.3}, beyond the limit {limit:.3}"
+            ),
         }
     }
 }
@@ -166,5 +219,75 @@ impl GoalTrajectory {
             start: self.t,
         };
         Ok(())
+    }
+
+    /// [`GoalTrajectory::move_to`] within `limits`: a target outside the workspace is refused;
+    /// a duration too short for the end-effector's speed limits is lengthened to the shortest
+    /// that keeps them along the whole path (the peak of `|dp/ds|` and of the angle's rate,
+    /// sampled along the geometric power, times the minimum-jerk peak `1.875 / T`). Returns the
+    /// duration used.
+    pub fn move_to_within(
+        &mut self,
+        target: &DualQuat,
+        duration: f64,
+        limits: &GoalLimits,
+    ) -> Result<f64, GoalError> {
+        let to = unit(target)?;
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(GoalError::BadDuration);
+        }
+        limits.check_inside(&to)?;
+        let from = self.sample().x;
+        let y = (from.inverse() * to).log();
+        // the path's largest |dp/ds| (m) and rotation rate (rad), by central differences
+        let n = 64;
+        let mut dp_ds: f64 = 0.0;
+        let pose = |s: f64| from * UnitDualQuat::exp(&y.scale(s));
+        let mut prev = pose(0.0);
+        for k in 1..=n {
+            let next = pose(f64::from(k) / f64::from(n));
+            dp_ds = dp_ds.max((next.translation() - prev.translation()).norm() * f64::from(n));
+            prev = next;
+        }
+        // the rotation angle grows linearly along the geometric power
+        let angle = 2.0 * y.primary.norm();
+        let needed =
+            MIN_JERK_PEAK * (dp_ds / limits.linear_speed).max(angle / limits.angular_speed) * 1.01;
+        let used = duration.max(needed);
+        self.move_to(target, used)?;
+        Ok(used)
+    }
+
+    /// [`GoalTrajectory::set_sample`] within `limits`: refused outside the workspace or when
+    /// the sample's own velocity passes the speed limits.
+    pub fn set_sample_within(
+        &mut self,
+        x: &DualQuat,
+        dx: &DualQuat,
+        ddx: &DualQuat,
+        limits: &GoalLimits,
+    ) -> Result<(), GoalError> {
+        let u = unit(x)?;
+        limits.check_inside(&u)?;
+        if !(dx.is_finite() && ddx.is_finite()) {
+            return Err(GoalError::NotFinite);
+        }
+        // the body twist of the sample: xi = 2 x^* dx (angular part, linear part)
+        let twist = dq::differential::body_twist(&u, dx);
+        let w = twist.fixed_rows::<3>(0).norm();
+        let v = twist.fixed_rows::<3>(3).norm();
+        if v > limits.linear_speed * 1.0001 {
+            return Err(GoalError::TooFast {
+                speed: v,
+                limit: limits.linear_speed,
+            });
+        }
+        if w > limits.angular_speed * 1.0001 {
+            return Err(GoalError::TooFast {
+                speed: w,
+                limit: limits.angular_speed,
+            });
+        }
+        self.set_sample(x, dx, ddx)
     }
 }

@@ -20,8 +20,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use bus::{
-    Cell, CellStatus, CompliantReference, CycleStats, FtSample, Goal, Heartbeat, JointCommand,
-    JointMeasurement, Process, RobotState, SimPush, SupervisorCommand, WrenchState,
+    AdmittanceEnergy, AdmittanceGains, Cell, CellStatus, CompliantReference, CycleStats, FtSample,
+    Goal, Heartbeat, JointCommand, JointMeasurement, OperatorCommand, Process, RobotState,
+    SimFault, SimPush, SupervisorCommand, WrenchState,
 };
 use control::admittance::PoseTrajectory;
 use dq::{DualQuat, PureDualQuat, UnitDualQuat, Vec3, Vec8};
@@ -243,6 +244,66 @@ fn apply_pushes(robot: &mut SimRobot, pushes: &mut bus::Subscriber<SimPush>) {
     });
 }
 
+/// The simulated sensor's faults a client asked for (`SimFault`), applied to its readings.
+#[derive(Clone, Copy, Debug, Default)]
+struct SensorFaults {
+    nan_until: f64,
+    inf_until: f64,
+    freeze_until: f64,
+    spike: Option<[f64; 6]>,
+    bias: [f64; 6],
+}
+
+impl SensorFaults {
+    fn take(&mut self, faults: &mut bus::Subscriber<SimFault>, t: f64) {
+        let _ = faults.for_each(|f| {
+            let d = if f.duration_s.is_finite() && f.duration_s > 0.0 {
+                f.duration_s
+            } else {
+                0.0
+            };
+            let finite = f.value.iter().all(|v| v.is_finite());
+            match f.kind {
+                SimFault::NAN => self.nan_until = t + d,
+                SimFault::INFINITE => self.inf_until = t + d,
+                SimFault::FREEZE => self.freeze_until = t + d,
+                SimFault::SPIKE if finite => self.spike = Some(f.value),
+                SimFault::BIAS_STEP if finite => {
+                    for (b, v) in self.bias.iter_mut().zip(f.value) {
+                        *b += v;
+                    }
+                }
+                _ => eprintln!(
+                    "sim: fault {} refused (unknown kind or non-finite value)",
+                    f.kind
+                ),
+            }
+        });
+    }
+
+    /// The reading at `t` with the faults, or `None` while frozen (no new sample).
+    fn apply(&mut self, t: f64, wrench: [f64; 6]) -> Option<[f64; 6]> {
+        if t < self.freeze_until {
+            return None;
+        }
+        let mut w = wrench;
+        for (w, b) in w.iter_mut().zip(self.bias) {
+            *w += b;
+        }
+        if let Some(s) = self.spike.take() {
+            for (w, s) in w.iter_mut().zip(s) {
+                *w += s;
+            }
+        }
+        if t < self.nan_until {
+            w = [f64::NAN; 6];
+        } else if t < self.inf_until {
+            w = [f64::INFINITY; 6];
+        }
+        Some(w)
+    }
+}
+
 /// Where the simulator's wrist sensor goes: the `FtSample` topic, or an RDT stream on
 /// `netft.sensor` as the Net F/T box serves it.
 enum SensorOut {
@@ -276,6 +337,22 @@ impl SensorOut {
         }
     }
 
+    /// The sensor's reading `wrench` (sample `seq`) at servo cycle `k`, at simulated time
+    /// `t`, with the faults in effect.
+    fn emit_faulty(
+        &mut self,
+        faults: &mut SensorFaults,
+        t: f64,
+        k: u64,
+        wrench: [f64; 6],
+        seq: u64,
+    ) -> Result<(), RuntimeError> {
+        match faults.apply(t, wrench) {
+            Some(w) => self.emit(k, w, seq),
+            None => Ok(()),
+        }
+    }
+
     /// The sensor's reading `wrench` (sample `seq`) at servo cycle `k`.
     fn emit(&mut self, k: u64, wrench: [f64; 6], seq: u64) -> Result<(), RuntimeError> {
         match self {
@@ -303,7 +380,7 @@ fn run_sim_cabinet(
     config: &CellConfig,
     chain: &SerialChain,
     robot: SimRobot,
-    ft: &mut SensorOut,
+    (ft, fault_topic): (&mut SensorOut, &mut bus::Subscriber<SimFault>),
     pushes: &mut bus::Subscriber<SimPush>,
     beat: &mut Beat,
     stop: &AtomicBool,
@@ -349,6 +426,7 @@ fn run_sim_cabinet(
     );
     let mut k: u64 = 0;
     let mut last_state = None;
+    let mut faults = SensorFaults::default();
     while !stop.load(Ordering::Relaxed) {
         lp.wait();
         apply_pushes(&mut socket.sim_mut().arm_mut().robot, pushes);
@@ -366,7 +444,9 @@ fn run_sim_cabinet(
         }
         k += 1;
         let arm = socket.sim().arm();
-        ft.emit(k, arm.wrench, arm.sensor_sequence)?;
+        let t = arm.robot.time();
+        faults.take(fault_topic, t);
+        ft.emit_faulty(&mut faults, t, k, arm.wrench, arm.sensor_sequence)?;
         lp.cycle_done();
         beat.send(
             Heartbeat::RUNNING,
@@ -417,11 +497,21 @@ pub fn run_sim(
     let cell = tri!(Cell::open(&config.cell.name, Process::Sim), "sim");
     let mut ft = SensorOut::open(config, &cell)?;
     let mut pushes = tri!(cell.subscriber::<SimPush>(), "sim");
+    let mut fault_topic = tri!(cell.subscriber::<SimFault>(), "sim");
+    let mut faults = SensorFaults::default();
     let mut beat = Beat::new(&cell, Process::Sim)?;
     let dt = 1.0 / config.servo.rate_hz;
     let n = chain.dof();
     if config.cell.link == Link::Fri {
-        return run_sim_cabinet(config, &chain, robot, &mut ft, &mut pushes, &mut beat, stop);
+        return run_sim_cabinet(
+            config,
+            &chain,
+            robot,
+            (&mut ft, &mut fault_topic),
+            &mut pushes,
+            &mut beat,
+            stop,
+        );
     }
     let mut measurements = tri!(cell.publisher::<JointMeasurement>(), "sim");
     let mut commands = tri!(cell.subscriber::<JointCommand>(), "sim");
@@ -431,7 +521,9 @@ pub fn run_sim(
                    wrench: [f64; 6],
                    seq: u64,
                    measurements: &mut bus::Publisher<JointMeasurement>,
-                   ft: &mut SensorOut|
+                   ft: &mut SensorOut,
+                   faults: &mut SensorFaults,
+                   t: f64|
      -> Result<(), RuntimeError> {
         let mut m = JointMeasurement {
             header: bus::Header::now(k, true),
@@ -441,7 +533,7 @@ pub fn run_sim(
         };
         m.q[..n].copy_from_slice(q);
         tri!(measurements.publish(&m), "sim");
-        ft.emit(k, wrench, seq)
+        ft.emit_faulty(faults, t, k, wrench, seq)
     };
     let q0 = robot.q().to_vec();
     let zeros = vec![0.0; n];
@@ -464,7 +556,17 @@ pub fn run_sim(
         let ready = tri!(cell.notifier("measurement"), "sim");
         let command_event = tri!(cell.listener("command"), "sim");
         let mut k: u64 = 0;
-        publish(k, 0, &q, wrench, seq, &mut measurements, &mut ft)?;
+        publish(
+            k,
+            0,
+            &q,
+            wrench,
+            seq,
+            &mut measurements,
+            &mut ft,
+            &mut faults,
+            robot.time(),
+        )?;
         let _ = ready.notify();
         while !stop.load(Ordering::Relaxed) {
             beat.send(Heartbeat::RUNNING, CycleStats::default(), false);
@@ -485,16 +587,30 @@ pub fn run_sim(
                     seq,
                     &mut measurements,
                     &mut ft,
+                    &mut faults,
+                    robot.time(),
                 )?;
                 let _ = ready.notify();
                 continue;
             };
             apply_pushes(&mut robot, &mut pushes);
+            faults.take(&mut fault_topic, robot.time());
             let sample = tri!(robot.step(&c.q[..n], &c.tau[..n], dt), "sim");
             q.copy_from_slice(sample.q);
             (wrench, seq) = (sample.wrench, sample.sensor_sequence);
             k += 1;
-            publish(k, k - 1, &q, wrench, seq, &mut measurements, &mut ft)?;
+            let t = robot.time();
+            publish(
+                k,
+                k - 1,
+                &q,
+                wrench,
+                seq,
+                &mut measurements,
+                &mut ft,
+                &mut faults,
+                t,
+            )?;
             let _ = ready.notify();
         }
     } else {
@@ -510,6 +626,7 @@ pub fn run_sim(
                 last_cmd = Some(c);
             }
             apply_pushes(&mut robot, &mut pushes);
+            faults.take(&mut fault_topic, robot.time());
             // no command yet: hold where it is, no torque
             let sample = match &last_cmd {
                 Some(c) => tri!(robot.step(&c.q[..n], &c.tau[..n], dt), "sim"),
@@ -518,14 +635,18 @@ pub fn run_sim(
             q.copy_from_slice(sample.q);
             k += 1;
             let answered = last_cmd.map_or(0, |c| c.header.sequence);
+            let (w, sq) = (sample.wrench, sample.sensor_sequence);
+            let t = robot.time();
             publish(
                 k,
                 answered,
                 &q,
-                sample.wrench,
-                sample.sensor_sequence,
+                w,
+                sq,
                 &mut measurements,
                 &mut ft,
+                &mut faults,
+                t,
             )?;
             lp.cycle_done();
             beat.send(
@@ -553,7 +674,8 @@ pub fn run_servo(
             &config.servo.inner,
             config.servo.filter_alpha,
             config.servo.hold_deceleration,
-        ),
+        )
+        .and_then(|c| c.with_hold_time(config.servo.hold_time_s)),
         "servo"
     );
     let cell = tri!(Cell::open(&config.cell.name, Process::Servo), "servo");
@@ -915,8 +1037,23 @@ fn run_admittance_loop(
     let mut states = tri!(cell.subscriber::<RobotState>(), "admittance");
     let mut ft = tri!(cell.subscriber::<FtSample>(), "admittance");
     let mut goals = tri!(cell.subscriber::<Goal>(), "admittance");
+    let mut gains = tri!(cell.subscriber::<AdmittanceGains>(), "admittance");
+    let mut operator = tri!(cell.subscriber::<OperatorCommand>(), "admittance");
     let mut references = tri!(cell.publisher::<CompliantReference>(), "admittance");
     let mut wrenches = tri!(cell.publisher::<WrenchState>(), "admittance");
+    let mut energies = tri!(cell.publisher::<AdmittanceEnergy>(), "admittance");
+    let started_ns = bus::monotonic_ns();
+    let sup = &config.supervisor;
+    let goal_limits = crate::goal::GoalLimits {
+        workspace: [
+            (sup.workspace[0], sup.workspace[1]),
+            (sup.workspace[2], sup.workspace[3]),
+            (sup.workspace[4], sup.workspace[5]),
+        ],
+        linear_speed: sup.linear_speed,
+        angular_speed: sup.angular_speed,
+    };
+    let running_law = config.admittance.law.clone();
     let mut beat = Beat::new(&cell, Process::Admittance)?;
     let lockstep = config.cell.lockstep;
     let period_ns = (1e9 / config.admittance.rate_hz).round() as u64;
@@ -980,15 +1117,57 @@ fn run_admittance_loop(
         let starting = core.is_starting();
         if let (Some(g), false, Some(goal)) = (pending_goal, starting, core.goal_mut()) {
             pending_goal = None;
+            // within the supervisor's workspace and speeds: refused outside, slowed down
+            // when too fast
             let result = if g.kind == Goal::KIND_TARGET {
-                goal.move_to(&pose_of(&g.x), g.duration_s)
+                goal.move_to_within(&pose_of(&g.x), g.duration_s, &goal_limits)
+                    .map(|used| {
+                        if used > g.duration_s {
+                            eprintln!(
+                                "admittance: goal slowed down to the speed limits: {used:.2} s \
+                                 instead of {:.2} s",
+                                g.duration_s
+                            );
+                        }
+                    })
             } else {
-                goal.set_sample(&pose_of(&g.x), &pose_of(&g.dx), &pose_of(&g.ddx))
+                goal.set_sample_within(
+                    &pose_of(&g.x),
+                    &pose_of(&g.dx),
+                    &pose_of(&g.ddx),
+                    &goal_limits,
+                )
             };
             if let Err(e) = result {
                 eprintln!("admittance: {e}");
             }
         }
+        // a new gain set: validated, refused sets leave the running gains
+        let _ = gains.for_each(|g| match gains_of(g, &running_law) {
+            Ok(law) => match core.set_gains(&law) {
+                Ok(()) => eprintln!("admittance: new gains: {law:?}"),
+                Err(e) => eprintln!("admittance: gain set refused: {e}"),
+            },
+            Err(e) => eprintln!("admittance: gain set refused: {e}"),
+        });
+        // an operator's tare or tool change (validated by the pipeline)
+        let _ = operator.for_each(|c| match c.command {
+            OperatorCommand::TARE => match core.pipeline_mut().tare() {
+                Ok(()) => eprintln!("admittance: taring"),
+                Err(e) => eprintln!("admittance: tare refused: {e}"),
+            },
+            OperatorCommand::TOOL => {
+                let tool = wrench::ToolParams {
+                    mass: c.values[0],
+                    center_of_mass: [c.values[1], c.values[2], c.values[3]],
+                };
+                match core.pipeline_mut().change_tool(&tool) {
+                    Ok(()) => eprintln!("admittance: tool changed: {tool:?}"),
+                    Err(e) => eprintln!("admittance: tool change refused: {e}"),
+                }
+            }
+            _ => {}
+        });
         samples.clear();
         let _ = ft.for_each(|s| {
             // a sample the sensor flagged (Net F/T status) is not passed on
@@ -1048,6 +1227,17 @@ fn run_admittance_loop(
             reserved: 0,
         };
         let _ = wrenches.publish(&w);
+        let e = AdmittanceEnergy {
+            header: bus::Header::new(state.header.sequence, now_ns, true),
+            energy: out.energy,
+            port_power: out.port_power,
+            port_work: out.port_work,
+            generated: out.generated,
+            started_ns,
+        };
+        if e.all_finite() {
+            let _ = energies.publish(&e);
+        }
         let stats = match &mut lp {
             Some(lp) => {
                 lp.cycle_done();
@@ -1069,14 +1259,66 @@ fn run_admittance_loop(
     Ok(())
 }
 
-/// The supervisor process.
+/// The angle (rad) of the rotation from `a` to `b`, the double cover folded (`r` and `-r`
+/// are one rotation).
+fn rotation_angle(a: &UnitDualQuat, b: &UnitDualQuat) -> f64 {
+    let phi = (a.rotation().inverse() * b.rotation()).angle();
+    phi.min(2.0 * core::f64::consts::PI - phi).abs()
+}
+
+/// The gain set of a message, as the running law's kind (another law is refused).
+fn gains_of(
+    g: &AdmittanceGains,
+    running: &crate::admittance::AdmittanceLaw,
+) -> Result<crate::admittance::AdmittanceLaw, String> {
+    use crate::admittance::AdmittanceLaw as L;
+    let rot = [g.stiffness[0], g.stiffness[1], g.stiffness[2]];
+    let trans = [g.stiffness[3], g.stiffness[4], g.stiffness[5]];
+    let law = match (g.law, running) {
+        (AdmittanceGains::ACLOG, L::Aclog { .. }) => L::Aclog {
+            inertia: g.inertia,
+            damping: g.damping,
+            stiffness_rotation: rot,
+            stiffness_translation: trans,
+        },
+        (AdmittanceGains::ACLOG_ONLY, L::AclogOnly { .. }) => L::AclogOnly {
+            inertia: g.inertia,
+            damping: g.damping,
+            stiffness: g.stiffness,
+        },
+        (AdmittanceGains::ACIM, L::Acim { .. }) => L::Acim {
+            inertia: g.inertia,
+            damping: g.damping,
+            stiffness_rotation: rot,
+            stiffness_translation: trans,
+        },
+        (k, _) => {
+            return Err(format!(
+                "law {k} is not the running law ({running:?}); the law is not switched while running"
+            ));
+        }
+    };
+    Ok(law)
+}
+
+/// The supervisor process: the safety policy of [`crate::supervisor`] over the cell's topics
+/// (`docs/safety.md`).
 pub fn run_supervisor(
     config_path: &str,
     config: &CellConfig,
     stop: &AtomicBool,
 ) -> Result<(), RuntimeError> {
+    use crate::supervisor::Watched;
     let chain = load_chain(config_path, config)?;
     let sup = &config.supervisor;
+    let n = chain.dof();
+    if !sup.joint_torque.is_empty() && sup.joint_torque.len() != n {
+        return Err(RuntimeError(format!(
+            "{config_path}: supervisor.joint_torque has {} values; {} has {n} joints",
+            sup.joint_torque.len(),
+            chain.name()
+        )));
+    }
     let limits = crate::supervisor::Limits {
         joint_position: chain
             .active_limits()
@@ -1087,16 +1329,20 @@ pub fn run_supervisor(
                 )
             })
             .collect(),
-        joint_speed: vec![sup.joint_speed; chain.dof()],
+        joint_speed: vec![sup.joint_speed; n],
+        joint_torque: sup.joint_torque.clone(),
         workspace: [
             (sup.workspace[0], sup.workspace[1]),
             (sup.workspace[2], sup.workspace[3]),
             (sup.workspace[4], sup.workspace[5]),
         ],
+        cartesian_speed: (sup.linear_speed, sup.angular_speed),
+        deviation: (sup.deviation, sup.deviation_angle),
         force: sup.force,
         moment: sup.moment,
+        wrench_rate: (sup.force_rate, sup.moment_rate),
+        passivity: (sup.passivity_window_s, sup.passivity_threshold_j),
     };
-    let n = chain.dof();
     let deadline = config.supervisor.heartbeat_deadline_s;
     let mut required = vec![
         (crate::supervisor::Process::Servo, deadline),
@@ -1105,7 +1351,9 @@ pub fn run_supervisor(
     if config.cell.simulated {
         required.push((crate::supervisor::Process::Sim, deadline));
     }
-    let mut core = SupervisorCore::new(&required).with_limits(limits);
+    let mut core = SupervisorCore::new(&required)
+        .with_limits(limits)
+        .with_reactions(sup.reactions);
     let cell = tri!(
         Cell::open(&config.cell.name, Process::Supervisor),
         "supervisor"
@@ -1114,17 +1362,29 @@ pub fn run_supervisor(
     let mut states = tri!(cell.subscriber::<RobotState>(), "supervisor");
     let mut references = tri!(cell.subscriber::<CompliantReference>(), "supervisor");
     let mut wrenches = tri!(cell.subscriber::<WrenchState>(), "supervisor");
+    let mut raw = tri!(cell.subscriber::<FtSample>(), "supervisor");
+    let mut energies = tri!(cell.subscriber::<AdmittanceEnergy>(), "supervisor");
+    let mut operator = tri!(cell.subscriber::<OperatorCommand>(), "supervisor");
     let mut commands = tri!(cell.publisher::<SupervisorCommand>(), "supervisor");
     let mut status = tri!(cell.publisher::<CellStatus>(), "supervisor");
     let mut beat = Beat::new(&cell, Process::Supervisor)?;
     let period_ns = (1e9 / config.supervisor.rate_hz).round() as u64;
+    let servo_period = 1.0 / config.servo.rate_hz;
+    let topic_deadline = sup.topic_deadline_s;
     let mut lp = tri!(rt::PeriodicLoop::new(period_ns), "supervisor");
     let origin = std::time::Instant::now();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     let mut last_text = String::new();
+    let mut prev_state: Option<(u64, UnitDualQuat)> = None;
+    let mut prev_wrench: Option<(u64, [f64; 6])> = None;
+    let mut refused_before: Option<u64> = None;
+    let mut last_raw: Option<u64> = None;
+    // the newest timestamp of each watched topic, once it has spoken
+    let mut seen_ns: [Option<u64>; 5] = [None; 5];
     while !stop.load(Ordering::Relaxed) {
         lp.wait();
         let t = origin.elapsed().as_secs_f64();
+        let now_ns = bus::monotonic_ns();
         let _ = beats.for_each(|h| {
             let p = crate::supervisor::Process::from_u32(h.process);
             if let Some(p) = p
@@ -1133,6 +1393,13 @@ pub fn run_supervisor(
                 core.heartbeat(p, t);
             }
         });
+        let _ = operator.for_each(|c| match c.command {
+            OperatorCommand::HOLD => core.operator_hold(true),
+            OperatorCommand::RESUME => core.operator_hold(false),
+            OperatorCommand::RESET => core.reset(),
+            _ => {}
+        });
+        // the robot's state: limits, then the end-effector's speed against the last cycle's
         let mut finite = true;
         let mut newest_state = None;
         let _ = states.for_each(|s| {
@@ -1140,19 +1407,47 @@ pub fn run_supervisor(
             newest_state = Some(*s);
         });
         if !finite {
-            core.not_finite(0);
+            core.not_finite(Watched::State as u32);
         } else if let Some(s) = newest_state
             && s.n as usize == n
-            && s.mode != RobotState::STARTING
         {
-            let p = UnitDualQuat::new_unchecked(pose_of(&s.pose)).translation();
-            core.check_state(&s.q[..n], &s.qd[..n], &[p[0], p[1], p[2]]);
+            seen_ns[0] = Some(s.header.timestamp_ns);
+            if s.mode != RobotState::STARTING {
+                let x = UnitDualQuat::new_unchecked(pose_of(&s.pose));
+                let p = x.translation();
+                core.check_state(&s.q[..n], &s.qd[..n], &s.tau[..n], &[p[0], p[1], p[2]]);
+                if let Some((k0, x0)) = prev_state
+                    && s.header.sequence > k0
+                {
+                    let dt = (s.header.sequence - k0) as f64 * servo_period;
+                    let v = (p - x0.translation()).norm() / dt;
+                    let w = rotation_angle(&x0, &x) / dt;
+                    core.check_cartesian_speed(v, w);
+                }
+                prev_state = Some((s.header.sequence, x));
+            }
         }
+        // the reference: finite, and how far the admittance has bent x_d
         let mut finite = true;
-        let _ = references.for_each(|s| finite &= s.all_finite());
+        let mut newest_ref = None;
+        let _ = references.for_each(|r| {
+            finite &= r.all_finite();
+            newest_ref = Some(*r);
+        });
         if !finite {
-            core.not_finite(1);
+            core.not_finite(Watched::Reference as u32);
+        } else if let Some(r) = newest_ref {
+            seen_ns[1] = Some(r.header.timestamp_ns);
+            if r.header.is_valid() {
+                let x_c = UnitDualQuat::new_unchecked(pose_of(&r.x));
+                let x_d = UnitDualQuat::new_unchecked(pose_of(&r.goal));
+                core.check_deviation(
+                    (x_c.translation() - x_d.translation()).norm(),
+                    rotation_angle(&x_c, &x_d),
+                );
+            }
         }
+        // the wrench: magnitude, rate against the last cycle's, samples the pipeline refused
         let mut finite = true;
         let mut newest_wrench = None;
         let _ = wrenches.for_each(|s| {
@@ -1160,40 +1455,83 @@ pub fn run_supervisor(
             newest_wrench = Some(*s);
         });
         if !finite {
-            core.not_finite(2);
-        } else if let Some(w) = newest_wrench
-            && w.header.is_valid()
-        {
-            core.check_wrench(&w.compensated);
+            core.not_finite(Watched::Wrench as u32);
+        } else if let Some(w) = newest_wrench {
+            seen_ns[2] = Some(w.header.timestamp_ns);
+            let delta = refused_before.map_or(0, |b| w.invalid_samples.saturating_sub(b));
+            core.refused_samples(delta);
+            refused_before = Some(w.invalid_samples);
+            if w.header.is_valid() {
+                core.check_wrench(&w.compensated);
+                if let Some((k0, w0)) = prev_wrench
+                    && w.header.sequence > k0
+                {
+                    let dt = (w.header.sequence - k0) as f64 * servo_period;
+                    core.check_wrench_rate(&w0, &w.compensated, dt);
+                }
+                prev_wrench = Some((w.header.sequence, w.compensated));
+            }
+        }
+        // the raw samples: finite, and whether the sensor's sequence skipped
+        let mut finite = true;
+        let mut missing = 0;
+        let _ = raw.for_each(|s| {
+            finite &= s.all_finite();
+            seen_ns[3] = Some(s.header.timestamp_ns);
+            if let Some(l) = last_raw
+                && s.sensor_sequence > l + 1
+            {
+                missing += s.sensor_sequence - l - 1;
+            }
+            last_raw = Some(s.sensor_sequence);
+        });
+        if !finite {
+            core.not_finite(Watched::RawWrench as u32);
+        }
+        core.sequence_gap(Watched::RawWrench, missing);
+        // the passivity monitor
+        let mut newest_energy = None;
+        let _ = energies.for_each(|e| newest_energy = Some(*e));
+        if let Some(e) = newest_energy {
+            seen_ns[4] = Some(e.header.timestamp_ns);
+            core.check_energy(t, e.generated, e.started_ns);
+        }
+        // freshness of every topic that has spoken
+        for (k, ts) in seen_ns.iter().enumerate() {
+            if let (Some(ts), Some(topic)) = (ts, Watched::from_u32(k as u32)) {
+                let age = now_ns.saturating_sub(*ts) as f64 * 1e-9;
+                core.check_fresh(topic, age, topic_deadline);
+            }
         }
         let verdict = core.verdict(t);
         let mut cmd = SupervisorCommand {
             command: match verdict {
-                Verdict::Run => SupervisorCommand::RUN,
+                Verdict::Run | Verdict::Warn(_) => SupervisorCommand::RUN,
                 Verdict::Hold(_) => SupervisorCommand::HOLD,
+                Verdict::Stop(_) => SupervisorCommand::STOP,
             },
             ..SupervisorCommand::default()
         };
         let _ = commands.publish_stamped(&mut cmd, true);
         let mut st = CellStatus {
             state: match verdict {
-                Verdict::Run => CellStatus::RUNNING,
+                Verdict::Run | Verdict::Warn(_) => CellStatus::RUNNING,
                 Verdict::Hold(_) => CellStatus::HOLDING,
+                Verdict::Stop(_) => CellStatus::STOPPED,
             },
-            cause: match verdict {
-                Verdict::Run => 0,
-                Verdict::Hold(r) => r.code(),
-            },
+            cause: verdict.cause().map_or(0, HoldReason::code),
             alive: core.alive_mask(t),
             ..CellStatus::default()
         };
-        if let Verdict::Hold(HoldReason::Limit { limit, value, .. }) = verdict {
+        if let Some((limit, value)) = verdict.cause().and_then(HoldReason::limit_value) {
             st.limit = limit;
             st.value = value;
         }
         let text = match verdict {
             Verdict::Run => "running".to_string(),
+            Verdict::Warn(r) => format!("running; warning: {}", r.text()),
             Verdict::Hold(r) => holding_text(r),
+            Verdict::Stop(r) => format!("stopped (an operator's reset resumes): {}", r.text()),
         };
         st.set_text(&text);
         if text != last_text {

@@ -10,8 +10,9 @@
 //! position while holding.
 //!
 //! Hold: the reference older than its horizon, marked invalid, not finite, or a supervisor
-//! hold. In position mode the commanded velocity is brought to zero at a bounded deceleration
-//! (no jump in position or velocity) and the position kept; in torque mode the position at the
+//! hold. In position mode the commanded velocity is scaled down to zero along its direction, at
+//! the configured deceleration and within the hold time (no jump in position or velocity, the
+//! path kept), and the position kept; in torque mode the position at the
 //! start of the hold is kept by the joint PID. Leaving the hold needs a fresh valid reference;
 //! the admittance restarts bumpless from the measured pose, so the reference then starts where
 //! the arm is.
@@ -200,6 +201,10 @@ pub struct ServoCore {
     qd_hat: Vec<f64>,
     next_qd: Vec<f64>,
     zeros: Vec<f64>,
+    hold_time: f64,
+    hold_qd0: Vec<f64>,
+    hold_scale: f64,
+    hold_ramp: f64,
 }
 
 impl ServoCore {
@@ -302,7 +307,25 @@ impl ServoCore {
             qd_hat: vec![0.0; n],
             next_qd: vec![0.0; n],
             zeros: vec![0.0; n],
+            hold_time: f64::INFINITY,
+            hold_qd0: vec![0.0; n],
+            hold_scale: 0.0,
+            hold_ramp: 1.0,
         })
+    }
+
+    /// In position mode a hold brings the arm to rest within `hold_time` s (and no faster
+    /// than the deceleration asks): the commanded joint velocity keeps its direction and is
+    /// scaled down linearly to zero, so the arm stops along the path it was on. Refused unless
+    /// finite and positive.
+    pub fn with_hold_time(mut self, hold_time: f64) -> Result<ServoCore, ServoConfigError> {
+        if !(hold_time.is_finite() && hold_time > 0.0) {
+            return Err(ServoConfigError(format!(
+                "hold_time_s = {hold_time}: must be > 0 (s)"
+            )));
+        }
+        self.hold_time = hold_time;
+        Ok(self)
     }
 
     /// The mode after the last cycle.
@@ -361,6 +384,7 @@ impl ServoCore {
             // the robot is not listening: its own commanded position is the servo's, at rest
             self.command.q.copy_from_slice(q);
             self.command.qd.iter_mut().for_each(|v| *v = 0.0);
+            self.hold_scale = 0.0;
             self.hold_q
                 .copy_from_slice(if self.command.torque { &self.q_hat } else { q });
             if self.command.torque {
@@ -400,6 +424,11 @@ impl ServoCore {
                     } else {
                         &self.command.q
                     });
+                    // the ramp to rest: from the velocity now, along its direction
+                    self.hold_qd0.copy_from_slice(&self.command.qd);
+                    let v = self.hold_qd0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    self.hold_scale = 1.0;
+                    self.hold_ramp = (v / self.deceleration).clamp(dt, self.hold_time.max(dt));
                 }
                 self.mode = ServoMode::Holding;
                 self.cause = Some(cause);
@@ -480,14 +509,18 @@ impl ServoCore {
             self.command.q.copy_from_slice(&self.q_hat);
             return;
         }
-        // position mode: decelerate at a bounded rate, keep the position reached
-        let dv = self.deceleration * dt;
-        for (qd, q) in self.command.qd.iter_mut().zip(self.command.q.iter_mut()) {
-            *qd = if qd.abs() <= dv {
-                0.0
-            } else {
-                *qd - dv * qd.signum()
-            };
+        // position mode: the velocity scaled down to rest along its direction (the path is
+        // kept), at the deceleration asked for and within the hold time; then the position
+        // reached is kept
+        self.hold_scale = (self.hold_scale - dt / self.hold_ramp).max(0.0);
+        for ((qd, q), qd0) in self
+            .command
+            .qd
+            .iter_mut()
+            .zip(self.command.q.iter_mut())
+            .zip(&self.hold_qd0)
+        {
+            *qd = self.hold_scale * qd0;
             *q += dt * *qd;
         }
     }

@@ -1,6 +1,18 @@
-//! The supervisor's core (the part of the safety policy this issue needs; the full policy is
-//! issue 9): every required process must have sent a heartbeat within its deadline, and every
-//! value seen must be finite; otherwise the cell holds, with the cause.
+//! The supervisor's core: the cell's safety policy (`docs/safety.md`). Each cycle the runtime
+//! feeds it what the topics said ([`SupervisorCore::check_state`], `check_reference`,
+//! `check_wrench`, `check_energy`, freshness, gaps, heartbeats, operator commands) and asks for
+//! the [`Verdict`]. Every check has a graded [`Reaction`]:
+//!
+//! - **warn**: the cell runs on; the cause, limit and value are published;
+//! - **hold**: the servo decelerates to rest along its path and keeps position; the cell runs
+//!   again by itself once the cause has been clear for [`HOLD_RELEASE_S`];
+//! - **stop**: a hold that stays until an operator's reset ([`SupervisorCore::reset`]), even
+//!   when the cause has gone.
+//!
+//! The worst reaction of the cycle wins; among equals, the first cause found (the one that
+//! started it) is what the operator sees. No allocation per cycle.
+
+use serde::Deserialize;
 
 /// The processes of a cell, as the heartbeats name them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -41,25 +53,122 @@ impl Process {
     }
 }
 
+/// How the cell reacts to a breach.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reaction {
+    /// Publish it; run on.
+    Warn,
+    /// Hold while the cause lasts (and [`HOLD_RELEASE_S`] after).
+    Hold,
+    /// Hold until an operator's reset.
+    Stop,
+}
+
+impl Reaction {
+    /// Its name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Reaction::Warn => "warning",
+            Reaction::Hold => "holding",
+            Reaction::Stop => "stopped",
+        }
+    }
+}
+
+/// A hold is released once its cause has been clear this long (s): a cause at the edge of
+/// its limit does not make the arm start and stop at the supervisor's rate.
+pub const HOLD_RELEASE_S: f64 = 0.5;
+
 /// The supervisor's verdict.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Verdict {
-    /// Every required process is alive and every value finite.
+    /// Nothing crossed.
     Run,
-    /// Hold, because of `cause`.
+    /// Run on, with a warning.
+    Warn(HoldReason),
+    /// Hold, because of the cause.
     Hold(HoldReason),
+    /// Hold until an operator's reset.
+    Stop(HoldReason),
 }
 
-/// Why the supervisor holds the cell.
+impl Verdict {
+    /// The cause, if any.
+    #[must_use]
+    pub fn cause(&self) -> Option<HoldReason> {
+        match self {
+            Verdict::Run => None,
+            Verdict::Warn(r) | Verdict::Hold(r) | Verdict::Stop(r) => Some(*r),
+        }
+    }
+
+    /// Whether the servo may move.
+    #[must_use]
+    pub fn runs(&self) -> bool {
+        matches!(self, Verdict::Run | Verdict::Warn(_))
+    }
+}
+
+/// The topics whose freshness, finiteness and sequence the supervisor checks (the cause codes
+/// carry their index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Watched {
+    /// The servo's robot state.
+    State = 0,
+    /// The compliant reference.
+    Reference = 1,
+    /// The wrench pipeline's state.
+    Wrench = 2,
+    /// The raw F/T samples.
+    RawWrench = 3,
+    /// The admittance's energy account.
+    Energy = 4,
+}
+
+impl Watched {
+    /// The topic's index.
+    #[must_use]
+    pub fn from_u32(v: u32) -> Option<Watched> {
+        match v {
+            0 => Some(Watched::State),
+            1 => Some(Watched::Reference),
+            2 => Some(Watched::Wrench),
+            3 => Some(Watched::RawWrench),
+            4 => Some(Watched::Energy),
+            _ => None,
+        }
+    }
+
+    /// Its name.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Watched::State => "robot state",
+            Watched::Reference => "compliant reference",
+            Watched::Wrench => "wrench state",
+            Watched::RawWrench => "raw F/T samples",
+            Watched::Energy => "admittance energy",
+        }
+    }
+}
+
+fn topic_name(t: u32) -> &'static str {
+    Watched::from_u32(t).map_or("an unknown topic", Watched::name)
+}
+
+/// Why the supervisor warns, holds or stops.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum HoldReason {
     /// A required process has not been heard from yet.
     NotStarted(Process),
     /// A required process's heartbeat is older than its deadline.
     Missing(Process),
-    /// A non-finite value was seen on a topic (the topic's index in the runtime's list).
+    /// A non-finite value was seen on a topic ([`Watched`] index).
     NotFinite(u32),
-    /// A value beyond its limit (latched until [`SupervisorCore::reset`]).
+    /// A value beyond its limit.
     Limit {
         /// What was limited.
         what: LimitKind,
@@ -70,6 +179,24 @@ pub enum HoldReason {
         /// The value seen.
         value: f64,
     },
+    /// The newest sample of a topic is older than its deadline.
+    Stale {
+        /// The topic ([`Watched`] index).
+        topic: u32,
+        /// The deadline (s).
+        limit: f64,
+        /// The age (s).
+        value: f64,
+    },
+    /// Samples of a topic went missing (its sequence jumped).
+    SequenceGap {
+        /// The topic ([`Watched`] index).
+        topic: u32,
+        /// How many were missing.
+        missing: u64,
+    },
+    /// An operator holds the cell.
+    Operator,
 }
 
 /// What a [`HoldReason::Limit`] limits.
@@ -86,6 +213,24 @@ pub enum LimitKind {
     Force = 3,
     /// The compensated moment's norm.
     Moment = 4,
+    /// A joint's measured torque.
+    JointTorque = 5,
+    /// The end-effector's linear speed.
+    LinearSpeed = 6,
+    /// The end-effector's angular speed.
+    AngularSpeed = 7,
+    /// The distance between x_c and x_d.
+    Deviation = 8,
+    /// The angle between x_c and x_d.
+    DeviationAngle = 9,
+    /// The compensated force's rate of change.
+    ForceRate = 10,
+    /// The compensated moment's rate of change.
+    MomentRate = 11,
+    /// The energy the admittance generated over the passivity window.
+    Passivity = 12,
+    /// F/T samples the wrench pipeline refused (out of range, frozen, not finite).
+    RefusedSamples = 13,
 }
 
 impl LimitKind {
@@ -96,28 +241,129 @@ impl LimitKind {
             LimitKind::Workspace => "end-effector outside the workspace along axis",
             LimitKind::Force => "force",
             LimitKind::Moment => "moment",
+            LimitKind::JointTorque => "joint torque",
+            LimitKind::LinearSpeed => "end-effector speed (m/s)",
+            LimitKind::AngularSpeed => "end-effector angular speed (rad/s)",
+            LimitKind::Deviation => "|x_c - x_d| (m)",
+            LimitKind::DeviationAngle => "angle between x_c and x_d (rad)",
+            LimitKind::ForceRate => "force rate (N/s)",
+            LimitKind::MomentRate => "moment rate (N m/s)",
+            LimitKind::Passivity => "energy generated by the admittance (J)",
+            LimitKind::RefusedSamples => "F/T samples refused",
         }
     }
 }
 
-/// The limits the supervisor holds the cell at (issue 9 grades the reactions; here every breach
-/// holds).
+/// The reaction to each kind of breach (`[supervisor.reactions]`); the defaults and their
+/// reasons are in `docs/safety.md`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Reactions {
+    /// Near a joint's position limit.
+    pub joint_position: Reaction,
+    /// A joint faster than its limit.
+    pub joint_speed: Reaction,
+    /// A joint torque beyond its limit.
+    pub joint_torque: Reaction,
+    /// Outside the workspace box.
+    pub workspace: Reaction,
+    /// The end-effector too fast (linear or angular).
+    pub cartesian_speed: Reaction,
+    /// x_c too far from x_d.
+    pub deviation: Reaction,
+    /// Force or moment beyond its limit.
+    pub wrench: Reaction,
+    /// Force or moment changing too fast.
+    pub wrench_rate: Reaction,
+    /// F/T samples refused by the pipeline.
+    pub refused_samples: Reaction,
+    /// A topic older than its deadline.
+    pub stale: Reaction,
+    /// Samples missing from a topic.
+    pub sequence_gap: Reaction,
+    /// A non-finite value.
+    pub not_finite: Reaction,
+    /// The admittance generating energy.
+    pub passivity: Reaction,
+    /// A process missing.
+    pub heartbeat: Reaction,
+}
+
+impl Default for Reactions {
+    fn default() -> Reactions {
+        Reactions {
+            joint_position: Reaction::Stop,
+            joint_speed: Reaction::Stop,
+            joint_torque: Reaction::Hold,
+            workspace: Reaction::Stop,
+            cartesian_speed: Reaction::Hold,
+            deviation: Reaction::Hold,
+            wrench: Reaction::Stop,
+            wrench_rate: Reaction::Hold,
+            refused_samples: Reaction::Warn,
+            stale: Reaction::Hold,
+            sequence_gap: Reaction::Warn,
+            not_finite: Reaction::Stop,
+            passivity: Reaction::Stop,
+            heartbeat: Reaction::Hold,
+        }
+    }
+}
+
+impl Reactions {
+    fn of(&self, reason: &HoldReason) -> Reaction {
+        match reason {
+            HoldReason::NotStarted(_) | HoldReason::Missing(_) => self.heartbeat,
+            HoldReason::NotFinite(_) => self.not_finite,
+            HoldReason::Stale { .. } => self.stale,
+            HoldReason::SequenceGap { .. } => self.sequence_gap,
+            HoldReason::Operator => Reaction::Hold,
+            HoldReason::Limit { what, .. } => match what {
+                LimitKind::JointPosition => self.joint_position,
+                LimitKind::JointSpeed => self.joint_speed,
+                LimitKind::JointTorque => self.joint_torque,
+                LimitKind::Workspace => self.workspace,
+                LimitKind::LinearSpeed | LimitKind::AngularSpeed => self.cartesian_speed,
+                LimitKind::Deviation | LimitKind::DeviationAngle => self.deviation,
+                LimitKind::Force | LimitKind::Moment => self.wrench,
+                LimitKind::ForceRate | LimitKind::MomentRate => self.wrench_rate,
+                LimitKind::Passivity => self.passivity,
+                LimitKind::RefusedSamples => self.refused_samples,
+            },
+        }
+    }
+}
+
+/// The limits (`[supervisor]`); a limit that is not given is not checked.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Limits {
     /// Per joint `(min, max)` positions (rad), already narrowed by the margin.
     pub joint_position: Vec<(f64, f64)>,
     /// Per joint speed limit (rad/s).
     pub joint_speed: Vec<f64>,
+    /// Per joint torque limit (N m); empty: not checked.
+    pub joint_torque: Vec<f64>,
     /// The workspace box of the end-effector position, `(min, max)` per axis (m).
     pub workspace: [(f64, f64); 3],
+    /// The end-effector's linear and angular speed limits (m/s, rad/s).
+    pub cartesian_speed: (f64, f64),
+    /// The largest `|x_c - x_d|` (m) and angle between them (rad).
+    pub deviation: (f64, f64),
     /// The largest compensated force (N).
     pub force: f64,
     /// The largest compensated moment (N m).
     pub moment: f64,
+    /// The largest rate of change of the compensated force (N/s) and moment (N m/s).
+    pub wrench_rate: (f64, f64),
+    /// The passivity monitor: the window (s) and the most energy the admittance may generate
+    /// over it (J).
+    pub passivity: (f64, f64),
 }
 
 impl HoldReason {
-    /// A stable code (the status message's `cause`).
+    /// A stable code (the status message's `cause`): 100 + process not started, 200 + process
+    /// missing, 300 + topic not finite, 400 + 10 kind + index a limit, 600 + topic stale, 700 +
+    /// topic gap, 800 an operator's hold.
     #[must_use]
     pub fn code(self) -> u32 {
         match self {
@@ -125,6 +371,21 @@ impl HoldReason {
             HoldReason::Missing(p) => 200 + p as u32,
             HoldReason::NotFinite(t) => 300 + t,
             HoldReason::Limit { what, index, .. } => 400 + 10 * what as u32 + index.min(9),
+            HoldReason::Stale { topic, .. } => 600 + topic,
+            HoldReason::SequenceGap { topic, .. } => 700 + topic,
+            HoldReason::Operator => 800,
+        }
+    }
+
+    /// The limit and the value, when the cause has them.
+    #[must_use]
+    pub fn limit_value(self) -> Option<(f64, f64)> {
+        match self {
+            HoldReason::Limit { limit, value, .. } | HoldReason::Stale { limit, value, .. } => {
+                Some((limit, value))
+            }
+            HoldReason::SequenceGap { missing, .. } => Some((0.0, missing as f64)),
+            _ => None,
         }
     }
 
@@ -136,96 +397,265 @@ impl HoldReason {
             HoldReason::Missing(p) => {
                 format!("the {} process stopped sending heartbeats", p.name())
             }
-            HoldReason::NotFinite(t) => format!("a non-finite value on topic #{t}"),
+            HoldReason::NotFinite(t) => format!("a non-finite value on the {}", topic_name(t)),
             HoldReason::Limit {
                 what,
                 index,
                 limit,
                 value,
             } => format!("{} {index}: {value:.4} beyond {limit:.4}", what.name()),
+            HoldReason::Stale {
+                topic,
+                limit,
+                value,
+            } => format!(
+                "the {} is {:.0} ms old (deadline {:.0} ms)",
+                topic_name(topic),
+                value * 1e3,
+                limit * 1e3
+            ),
+            HoldReason::SequenceGap { topic, missing } => {
+                format!("{missing} sample(s) of the {} missing", topic_name(topic))
+            }
+            HoldReason::Operator => "an operator holds the cell".to_string(),
         }
     }
 }
 
-/// Keeps the first breach: the cause an operator sees is the one that started the hold.
-fn latch(breach: &mut Option<HoldReason>, what: LimitKind, index: usize, limit: f64, value: f64) {
-    breach.get_or_insert(HoldReason::Limit {
-        what,
-        index: index as u32,
-        limit,
-        value,
-    });
-}
+/// At most this many samples in the passivity window (at the supervisor's rate).
+pub const PASSIVITY_SAMPLES: usize = 1024;
 
-/// The supervisor's core: the last heartbeat time of each required process.
+/// The supervisor's core.
 #[derive(Clone, Debug)]
 pub struct SupervisorCore {
     required: Vec<(Process, f64)>,
     last: Vec<Option<f64>>,
-    not_finite: Option<u32>,
     limits: Option<Limits>,
-    breach: Option<HoldReason>,
+    reactions: Reactions,
+    /// This cycle's worst breach and its reaction.
+    cycle: Option<(Reaction, HoldReason)>,
+    /// The latched stop.
+    stopped: Option<HoldReason>,
+    /// The hold in effect and when its cause was last seen.
+    held: Option<(HoldReason, f64)>,
+    operator_hold: bool,
+    energy: Vec<(f64, f64)>,
+    energy_head: usize,
+    energy_len: usize,
+    energy_epoch: Option<u64>,
 }
 
 impl SupervisorCore {
-    /// A supervisor that requires each `(process, deadline_s)`.
+    /// A supervisor that requires each `(process, deadline_s)`, with the default reactions.
     #[must_use]
     pub fn new(required: &[(Process, f64)]) -> SupervisorCore {
         SupervisorCore {
             required: required.to_vec(),
             last: vec![None; required.len()],
-            not_finite: None,
             limits: None,
-            breach: None,
+            reactions: Reactions::default(),
+            cycle: None,
+            stopped: None,
+            held: None,
+            operator_hold: false,
+            energy: vec![(0.0, 0.0); PASSIVITY_SAMPLES],
+            energy_head: 0,
+            energy_len: 0,
+            energy_epoch: None,
         }
     }
 
-    /// Also holds the cell when a value passes one of `limits`.
+    /// Also checks `limits`.
     #[must_use]
     pub fn with_limits(mut self, limits: Limits) -> SupervisorCore {
         self.limits = Some(limits);
         self
     }
 
-    /// Checks the robot's state: measured joints `q`, their speeds `qd`, the end-effector
-    /// position `p`.
-    pub fn check_state(&mut self, q: &[f64], qd: &[f64], p: &[f64; 3]) {
-        let (Some(l), breach) = (&self.limits, &mut self.breach) else {
+    /// Reacts to each breach as `reactions` says.
+    #[must_use]
+    pub fn with_reactions(mut self, reactions: Reactions) -> SupervisorCore {
+        self.reactions = reactions;
+        self
+    }
+
+    /// Records a breach seen this cycle: the worst reaction wins, the first among equals.
+    pub fn breach(&mut self, reason: HoldReason) {
+        let r = self.reactions.of(&reason);
+        if self.cycle.is_none_or(|(worst, _)| r > worst) {
+            self.cycle = Some((r, reason));
+        }
+    }
+
+    fn limit(&mut self, what: LimitKind, index: usize, limit: f64, value: f64) {
+        self.breach(HoldReason::Limit {
+            what,
+            index: index as u32,
+            limit,
+            value,
+        });
+    }
+
+    /// Checks the robot's state: measured joints `q`, their speeds `qd` and torques `tau`, the
+    /// end-effector position `p`.
+    pub fn check_state(&mut self, q: &[f64], qd: &[f64], tau: &[f64], p: &[f64; 3]) {
+        let Some(l) = self.limits.take() else {
             return;
         };
         for (i, (&x, &(lo, hi))) in q.iter().zip(&l.joint_position).enumerate() {
             if x < lo {
-                latch(breach, LimitKind::JointPosition, i, lo, x);
+                self.limit(LimitKind::JointPosition, i, lo, x);
             } else if x > hi {
-                latch(breach, LimitKind::JointPosition, i, hi, x);
+                self.limit(LimitKind::JointPosition, i, hi, x);
             }
         }
         for (i, (&v, &max)) in qd.iter().zip(&l.joint_speed).enumerate() {
             if v.abs() > max {
-                latch(breach, LimitKind::JointSpeed, i, max, v);
+                self.limit(LimitKind::JointSpeed, i, max, v);
+            }
+        }
+        for (i, (&t, &max)) in tau.iter().zip(&l.joint_torque).enumerate() {
+            if t.abs() > max {
+                self.limit(LimitKind::JointTorque, i, max, t);
             }
         }
         for (i, (&x, &(lo, hi))) in p.iter().zip(&l.workspace).enumerate() {
             if x < lo {
-                latch(breach, LimitKind::Workspace, i, lo, x);
+                self.limit(LimitKind::Workspace, i, lo, x);
             } else if x > hi {
-                latch(breach, LimitKind::Workspace, i, hi, x);
+                self.limit(LimitKind::Workspace, i, hi, x);
             }
+        }
+        self.limits = Some(l);
+    }
+
+    /// Checks the end-effector's linear (m/s) and angular (rad/s) speed.
+    pub fn check_cartesian_speed(&mut self, linear: f64, angular: f64) {
+        let Some((v, w)) = self.limits.as_ref().map(|l| l.cartesian_speed) else {
+            return;
+        };
+        if linear > v {
+            self.limit(LimitKind::LinearSpeed, 0, v, linear);
+        }
+        if angular > w {
+            self.limit(LimitKind::AngularSpeed, 0, w, angular);
+        }
+    }
+
+    /// Checks the deviation of x_c from x_d: distance (m) and angle (rad).
+    pub fn check_deviation(&mut self, distance: f64, angle: f64) {
+        let Some((d, a)) = self.limits.as_ref().map(|l| l.deviation) else {
+            return;
+        };
+        if distance > d {
+            self.limit(LimitKind::Deviation, 0, d, distance);
+        }
+        if angle > a {
+            self.limit(LimitKind::DeviationAngle, 0, a, angle);
         }
     }
 
     /// Checks the compensated wrench `[f; m]`.
     pub fn check_wrench(&mut self, w: &[f64; 6]) {
-        let (Some(l), breach) = (&self.limits, &mut self.breach) else {
+        let Some((force, moment)) = self.limits.as_ref().map(|l| (l.force, l.moment)) else {
             return;
         };
         let f = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
         let m = (w[3] * w[3] + w[4] * w[4] + w[5] * w[5]).sqrt();
-        if f > l.force {
-            latch(breach, LimitKind::Force, 0, l.force, f);
+        if f > force {
+            self.limit(LimitKind::Force, 0, force, f);
         }
-        if m > l.moment {
-            latch(breach, LimitKind::Moment, 0, l.moment, m);
+        if m > moment {
+            self.limit(LimitKind::Moment, 0, moment, m);
+        }
+    }
+
+    /// Checks the compensated wrench's rate of change: the norms of `(w1 - w0) / dt` (N/s,
+    /// N m/s).
+    pub fn check_wrench_rate(&mut self, w0: &[f64; 6], w1: &[f64; 6], dt: f64) {
+        let Some((fr, mr)) = self.limits.as_ref().map(|l| l.wrench_rate) else {
+            return;
+        };
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        let d = |k: usize| (w1[k] - w0[k]) / dt;
+        let f = (d(0) * d(0) + d(1) * d(1) + d(2) * d(2)).sqrt();
+        let m = (d(3) * d(3) + d(4) * d(4) + d(5) * d(5)).sqrt();
+        if f > fr {
+            self.limit(LimitKind::ForceRate, 0, fr, f);
+        }
+        if m > mr {
+            self.limit(LimitKind::MomentRate, 0, mr, m);
+        }
+    }
+
+    /// `count` F/T samples were refused by the pipeline since the last cycle.
+    pub fn refused_samples(&mut self, count: u64) {
+        if count > 0 {
+            self.limit(LimitKind::RefusedSamples, 0, 0.0, count as f64);
+        }
+    }
+
+    /// The passivity monitor (Theorem 4.1): the admittance's account `generated` (J, cumulative,
+    /// from the process started at `epoch`) at time `t`. The energy generated over the window
+    /// is the rise of the account over it; above the threshold, a breach.
+    pub fn check_energy(&mut self, t: f64, generated: f64, epoch: u64) {
+        let Some((window, threshold)) = self.limits.as_ref().map(|l| l.passivity) else {
+            return;
+        };
+        if !generated.is_finite() {
+            self.breach(HoldReason::NotFinite(Watched::Energy as u32));
+            return;
+        }
+        if self.energy_epoch != Some(epoch) {
+            // a new account (the admittance restarted): start the window again
+            self.energy_epoch = Some(epoch);
+            self.energy_len = 0;
+        }
+        // drop what is older than the window (keep one sample at or before its start)
+        while self.energy_len > 1 {
+            let second =
+                (self.energy_head + PASSIVITY_SAMPLES - self.energy_len + 1) % PASSIVITY_SAMPLES;
+            if self.energy[second].0 <= t - window {
+                self.energy_len -= 1;
+            } else {
+                break;
+            }
+        }
+        self.energy[self.energy_head] = (t, generated);
+        self.energy_head = (self.energy_head + 1) % PASSIVITY_SAMPLES;
+        self.energy_len = (self.energy_len + 1).min(PASSIVITY_SAMPLES);
+        // the lowest account in the window: the rise since then is what was generated
+        let mut lowest = generated;
+        for k in 0..self.energy_len {
+            let i = (self.energy_head + PASSIVITY_SAMPLES - 1 - k) % PASSIVITY_SAMPLES;
+            lowest = lowest.min(self.energy[i].1);
+        }
+        let rise = generated - lowest;
+        if rise > threshold {
+            self.limit(LimitKind::Passivity, 0, threshold, rise);
+        }
+    }
+
+    /// The newest sample of `topic` is `age` s old, its deadline `deadline` s.
+    pub fn check_fresh(&mut self, topic: Watched, age: f64, deadline: f64) {
+        if age > deadline {
+            self.breach(HoldReason::Stale {
+                topic: topic as u32,
+                limit: deadline,
+                value: age,
+            });
+        }
+    }
+
+    /// `missing` samples of `topic` were skipped.
+    pub fn sequence_gap(&mut self, topic: Watched, missing: u64) {
+        if missing > 0 {
+            self.breach(HoldReason::SequenceGap {
+                topic: topic as u32,
+                missing,
+            });
         }
     }
 
@@ -236,36 +666,61 @@ impl SupervisorCore {
         }
     }
 
-    /// A value seen on topic `topic` was not finite: the cell holds until [`Self::reset`].
+    /// A value seen on topic `topic` ([`Watched`] index) was not finite.
     pub fn not_finite(&mut self, topic: u32) {
-        self.not_finite.get_or_insert(topic);
+        self.breach(HoldReason::NotFinite(topic));
     }
 
-    /// Clears the non-finite and limit latches (an operator's reset).
+    /// An operator's hold (`true`) until an operator's resume (`false`).
+    pub fn operator_hold(&mut self, on: bool) {
+        self.operator_hold = on;
+    }
+
+    /// An operator's reset: clears the latched stop (the cell runs again once nothing is
+    /// crossed).
     pub fn reset(&mut self) {
-        self.not_finite = None;
-        self.breach = None;
+        self.stopped = None;
+        self.held = None;
     }
 
-    /// The verdict at time `t`.
-    #[must_use]
-    pub fn verdict(&self, t: f64) -> Verdict {
-        if let Some(topic) = self.not_finite {
-            return Verdict::Hold(HoldReason::NotFinite(topic));
-        }
-        if let Some(b) = self.breach {
-            return Verdict::Hold(b);
-        }
-        for ((process, deadline), last) in self.required.iter().zip(&self.last) {
-            match last {
-                None => return Verdict::Hold(HoldReason::NotStarted(*process)),
-                Some(at) if t - at > *deadline => {
-                    return Verdict::Hold(HoldReason::Missing(*process));
-                }
+    /// The verdict at time `t`, from this cycle's breaches; then starts the next cycle.
+    pub fn verdict(&mut self, t: f64) -> Verdict {
+        for k in 0..self.required.len() {
+            let (process, deadline) = self.required[k];
+            match self.last[k] {
+                None => self.breach(HoldReason::NotStarted(process)),
+                Some(at) if t - at > deadline => self.breach(HoldReason::Missing(process)),
                 Some(_) => {}
             }
         }
-        Verdict::Run
+        if self.operator_hold {
+            self.breach(HoldReason::Operator);
+        }
+        let cycle = self.cycle.take();
+        match cycle {
+            Some((Reaction::Stop, r)) => {
+                self.stopped.get_or_insert(r);
+            }
+            Some((Reaction::Hold, r)) => {
+                // a hold keeps its first cause while it lasts
+                let first = self.held.map_or(r, |(h, _)| h);
+                self.held = Some((first, t));
+            }
+            _ => {}
+        }
+        if let Some(s) = self.stopped {
+            return Verdict::Stop(s);
+        }
+        if let Some((h, seen)) = self.held {
+            if t - seen < HOLD_RELEASE_S || matches!(cycle, Some((Reaction::Hold, _))) {
+                return Verdict::Hold(h);
+            }
+            self.held = None;
+        }
+        match cycle {
+            Some((Reaction::Warn, r)) => Verdict::Warn(r),
+            _ => Verdict::Run,
+        }
     }
 
     /// Which required processes are alive at `t`, as a bitmask over `Process as u32`.
@@ -291,9 +746,14 @@ mod tests {
         Limits {
             joint_position: vec![(-1.0, 1.0); 2],
             joint_speed: vec![0.5; 2],
+            joint_torque: vec![50.0; 2],
             workspace: [(-1.0, 1.0), (-1.0, 1.0), (0.0, 1.5)],
+            cartesian_speed: (0.25, 1.0),
+            deviation: (0.2, 0.5),
             force: 100.0,
             moment: 10.0,
+            wrench_rate: (5000.0, 500.0),
+            passivity: (1.0, 0.1),
         }
     }
 
@@ -303,34 +763,57 @@ mod tests {
         s
     }
 
-    #[test]
-    fn within_every_limit_it_runs() {
-        let mut s = running();
-        s.check_state(&[0.9, -0.9], &[0.4, -0.4], &[0.5, -0.5, 1.0]);
-        s.check_wrench(&[50.0, 50.0, 50.0, 1.0, 1.0, 1.0]);
-        assert_eq!(s.verdict(0.05), Verdict::Run);
+    fn calm(s: &mut SupervisorCore) {
+        s.check_state(&[0.0; 2], &[0.0; 2], &[0.0; 2], &[0.0, 0.0, 1.0]);
     }
 
     #[test]
-    fn each_breach_holds_with_its_limit_and_value_until_a_reset() {
-        type Case<'a> = (&'a dyn Fn(&mut SupervisorCore), LimitKind, u32, f64, f64);
-        let cases: [Case; 5] = [
+    fn within_every_limit_it_runs() {
+        let mut s = running();
+        s.check_state(
+            &[0.9, -0.9],
+            &[0.4, -0.4],
+            &[49.0, -49.0],
+            &[0.5, -0.5, 1.0],
+        );
+        s.check_wrench(&[50.0, 50.0, 50.0, 1.0, 1.0, 1.0]);
+        s.check_cartesian_speed(0.2, 0.9);
+        s.check_deviation(0.1, 0.4);
+        s.check_wrench_rate(&[0.0; 6], &[10.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0.01);
+        s.check_fresh(Watched::State, 0.01, 0.05);
+        s.check_energy(0.0, -1.0, 7);
+        s.check_energy(0.5, -1.05, 7);
+        assert_eq!(s.verdict(0.05), Verdict::Run);
+    }
+
+    type Case<'a> = (&'a dyn Fn(&mut SupervisorCore), LimitKind, u32, f64, f64);
+
+    #[test]
+    fn each_limit_breach_reports_its_limit_and_value_with_its_default_reaction() {
+        let cases: [Case; 12] = [
             (
-                &|s| s.check_state(&[0.0, 1.2], &[0.0; 2], &[0.0, 0.0, 1.0]),
+                &|s| s.check_state(&[0.0, 1.2], &[0.0; 2], &[0.0; 2], &[0.0, 0.0, 1.0]),
                 LimitKind::JointPosition,
                 1,
                 1.0,
                 1.2,
             ),
             (
-                &|s| s.check_state(&[0.0; 2], &[-0.6, 0.0], &[0.0, 0.0, 1.0]),
+                &|s| s.check_state(&[0.0; 2], &[-0.6, 0.0], &[0.0; 2], &[0.0, 0.0, 1.0]),
                 LimitKind::JointSpeed,
                 0,
                 0.5,
                 -0.6,
             ),
             (
-                &|s| s.check_state(&[0.0; 2], &[0.0; 2], &[0.0, 0.0, -0.1]),
+                &|s| s.check_state(&[0.0; 2], &[0.0; 2], &[0.0, 60.0], &[0.0, 0.0, 1.0]),
+                LimitKind::JointTorque,
+                1,
+                50.0,
+                60.0,
+            ),
+            (
+                &|s| s.check_state(&[0.0; 2], &[0.0; 2], &[0.0; 2], &[0.0, 0.0, -0.1]),
                 LimitKind::Workspace,
                 2,
                 0.0,
@@ -350,36 +833,228 @@ mod tests {
                 10.0,
                 11.0,
             ),
+            (
+                &|s| s.check_cartesian_speed(0.3, 0.0),
+                LimitKind::LinearSpeed,
+                0,
+                0.25,
+                0.3,
+            ),
+            (
+                &|s| s.check_cartesian_speed(0.0, 1.5),
+                LimitKind::AngularSpeed,
+                0,
+                1.0,
+                1.5,
+            ),
+            (
+                &|s| s.check_deviation(0.25, 0.0),
+                LimitKind::Deviation,
+                0,
+                0.2,
+                0.25,
+            ),
+            (
+                &|s| s.check_wrench_rate(&[0.0; 6], &[60.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0.01),
+                LimitKind::ForceRate,
+                0,
+                5000.0,
+                6000.0,
+            ),
+            (
+                &|s| {
+                    s.check_energy(0.0, -2.0, 1);
+                    s.check_energy(0.5, -1.5, 1);
+                },
+                LimitKind::Passivity,
+                0,
+                0.1,
+                0.5,
+            ),
+            (
+                &|s| s.refused_samples(3),
+                LimitKind::RefusedSamples,
+                0,
+                0.0,
+                3.0,
+            ),
         ];
+        let d = Reactions::default();
         for (apply, what, index, limit, value) in cases {
             let mut s = running();
             apply(&mut s);
-            let expected = HoldReason::Limit {
+            let reason = HoldReason::Limit {
                 what,
                 index,
                 limit,
                 value,
             };
-            assert_eq!(s.verdict(0.05), Verdict::Hold(expected));
-            // back within the limit, the hold stays until the operator resets it
-            s.check_state(&[0.0; 2], &[0.0; 2], &[0.0, 0.0, 1.0]);
-            assert_eq!(s.verdict(0.05), Verdict::Hold(expected));
+            let v = s.verdict(0.05);
+            let cause = v.cause().unwrap();
+            let HoldReason::Limit {
+                what: w,
+                index: i,
+                limit: l,
+                value: x,
+            } = cause
+            else {
+                panic!("{v:?}");
+            };
+            assert_eq!((w, i), (what, index));
             assert!(
-                expected.text().contains(&format!("{value:.4}")),
-                "{}",
-                expected.text()
+                (l - limit).abs() < 1e-9 && (x - value).abs() < 1e-9,
+                "{v:?}"
             );
-            s.reset();
-            assert_eq!(s.verdict(0.05), Verdict::Run);
+            assert!(reason.text().contains(&format!("{value:.4}")));
+            let expected = d.of(&reason);
+            match (expected, v) {
+                (Reaction::Warn, Verdict::Warn(_))
+                | (Reaction::Hold, Verdict::Hold(_))
+                | (Reaction::Stop, Verdict::Stop(_)) => {}
+                _ => panic!("{what:?}: {v:?}, expected {expected:?}"),
+            }
         }
+    }
+
+    #[test]
+    fn a_stop_stays_until_reset_a_hold_clears_by_itself_a_warning_at_once() {
+        // stop: the workspace
+        let mut s = running();
+        s.check_state(&[0.0; 2], &[0.0; 2], &[0.0; 2], &[0.0, 0.0, -0.1]);
+        let stop = s.verdict(0.01);
+        assert!(matches!(stop, Verdict::Stop(_)));
+        calm(&mut s);
+        assert_eq!(s.verdict(0.02), stop, "cleared, still stopped");
+        s.heartbeat(Process::Servo, 5.0);
+        assert_eq!(s.verdict(5.0), stop, "seconds later, still stopped");
+        s.reset();
+        assert_eq!(s.verdict(5.01), Verdict::Run);
+        // hold: the deviation; released HOLD_RELEASE_S after the cause cleared
+        let mut s = running();
+        s.check_deviation(0.3, 0.0);
+        let hold = s.verdict(0.0);
+        assert!(matches!(hold, Verdict::Hold(_)));
+        s.heartbeat(Process::Servo, 0.3);
+        assert_eq!(s.verdict(0.3), hold, "within the release time");
+        s.heartbeat(Process::Servo, 0.6);
+        assert_eq!(s.verdict(0.6), Verdict::Run, "released");
+        // warn: refused samples; the cell runs
+        let mut s = running();
+        s.refused_samples(1);
+        assert!(matches!(s.verdict(0.0), Verdict::Warn(_)));
+        assert!(s.verdict(0.0).runs());
+        assert_eq!(s.verdict(0.01), Verdict::Run);
+    }
+
+    #[test]
+    fn the_worst_reaction_wins_and_the_first_cause_is_kept() {
+        let mut s = running();
+        s.refused_samples(1);
+        s.check_deviation(0.3, 0.0);
+        s.check_wrench(&[0.0, 0.0, 120.0, 0.0, 0.0, 0.0]);
+        s.check_wrench(&[0.0, 0.0, 130.0, 0.0, 0.0, 0.0]);
+        let v = s.verdict(0.0);
+        let Verdict::Stop(HoldReason::Limit { what, value, .. }) = v else {
+            panic!("{v:?}");
+        };
+        assert_eq!(what, LimitKind::Force);
+        assert_eq!(value, 120.0, "the first breach is kept");
+    }
+
+    #[test]
+    fn reactions_are_configurable() {
+        let r = Reactions {
+            wrench: Reaction::Warn,
+            ..Reactions::default()
+        };
+        let mut s = running().with_reactions(r);
+        s.check_wrench(&[0.0, 0.0, 120.0, 0.0, 0.0, 0.0]);
+        assert!(matches!(s.verdict(0.0), Verdict::Warn(_)));
+    }
+
+    #[test]
+    fn heartbeats_freshness_gaps_non_finite_and_the_operator() {
+        let mut s = SupervisorCore::new(&[(Process::Servo, 0.1), (Process::Admittance, 0.1)]);
+        assert!(matches!(
+            s.verdict(0.0),
+            Verdict::Hold(HoldReason::NotStarted(Process::Servo))
+        ));
+        s.heartbeat(Process::Servo, 0.0);
+        s.heartbeat(Process::Admittance, 0.0);
+        // released once HOLD_RELEASE_S clear
+        assert!(matches!(s.verdict(0.05), Verdict::Hold(_)));
+        s.heartbeat(Process::Servo, 0.6);
+        s.heartbeat(Process::Admittance, 0.6);
+        assert_eq!(s.verdict(0.6), Verdict::Run);
+        s.heartbeat(Process::Servo, 0.8);
+        assert!(matches!(
+            s.verdict(0.8),
+            Verdict::Hold(HoldReason::Missing(Process::Admittance))
+        ));
+        let mut s = running();
+        s.check_fresh(Watched::Reference, 0.2, 0.05);
+        let v = s.verdict(0.0);
+        assert_eq!(
+            v,
+            Verdict::Hold(HoldReason::Stale {
+                topic: Watched::Reference as u32,
+                limit: 0.05,
+                value: 0.2
+            })
+        );
+        assert_eq!(v.cause().unwrap().code(), 601);
+        assert!(v.cause().unwrap().text().contains("200 ms"));
+        let mut s = running();
+        s.sequence_gap(Watched::RawWrench, 5);
+        let v = s.verdict(0.0);
+        assert!(matches!(
+            v,
+            Verdict::Warn(HoldReason::SequenceGap { missing: 5, .. })
+        ));
+        let mut s = running();
+        s.not_finite(Watched::Wrench as u32);
+        assert!(matches!(
+            s.verdict(0.0),
+            Verdict::Stop(HoldReason::NotFinite(2))
+        ));
+        let mut s = running();
+        s.operator_hold(true);
+        assert_eq!(s.verdict(0.0), Verdict::Hold(HoldReason::Operator));
+        s.heartbeat(Process::Servo, 5.0);
+        assert_eq!(s.verdict(5.0), Verdict::Hold(HoldReason::Operator));
+        s.operator_hold(false);
+        s.heartbeat(Process::Servo, 5.6);
+        assert_eq!(s.verdict(5.6), Verdict::Run);
+    }
+
+    #[test]
+    fn the_passivity_window_forgets_old_energy_and_restarts_with_the_account() {
+        let mut s = running();
+        // 0.2 J generated slowly over 10 s: 0.02 J per 1 s window, under 0.1 J
+        for k in 0..=100 {
+            let t = f64::from(k) * 0.1;
+            s.heartbeat(Process::Servo, t);
+            s.check_energy(t, 0.002 * f64::from(k), 3);
+            assert_eq!(s.verdict(t), Verdict::Run, "at {t} s");
+        }
+        // the account restarts from zero (a new admittance): no false rise
+        s.check_energy(10.1, 0.0, 4);
+        s.heartbeat(Process::Servo, 10.1);
+        assert_eq!(s.verdict(10.1), Verdict::Run);
+        // 0.15 J within a window: a breach
+        s.check_energy(10.2, 0.15, 4);
+        assert!(matches!(s.verdict(10.2), Verdict::Stop(_)));
     }
 
     #[test]
     fn without_limits_nothing_is_checked() {
         let mut s = SupervisorCore::new(&[(Process::Servo, 0.1)]);
         s.heartbeat(Process::Servo, 0.0);
-        s.check_state(&[100.0], &[100.0], &[100.0, 0.0, 0.0]);
+        s.check_state(&[100.0], &[100.0], &[100.0], &[100.0, 0.0, 0.0]);
         s.check_wrench(&[1e6; 6]);
+        s.check_cartesian_speed(10.0, 10.0);
+        s.check_energy(0.0, 0.0, 1);
+        s.check_energy(0.1, 100.0, 1);
         assert_eq!(s.verdict(0.05), Verdict::Run);
     }
 }

@@ -78,7 +78,10 @@ impl Harness {
             seed: 7,
         };
         let sim = SimRobot::new(&chain, &Q0, false, 0.0, sensor, Environment::Free).unwrap();
-        let servo = ServoCore::new(&chain, &InnerLoop::default_kinematic(), 1.0, 2.0).unwrap();
+        let servo = ServoCore::new(&chain, &InnerLoop::default_kinematic(), 1.0, 2.0)
+            .unwrap()
+            .with_hold_time(0.2)
+            .unwrap();
         let mut cfg = WrenchConfig::new(1000.0);
         cfg.tool = ToolParams {
             mass: tool.0,
@@ -226,7 +229,10 @@ fn a_hold_decelerates_without_a_jump_and_keeps_the_position() {
     let q_before = h.q_meas.clone();
     let mut prev_qd: Option<Vec<f64>> = None;
     let mut max_jump: f64 = 0.0;
-    for _ in 0..1000 {
+    let mut first_qd: Option<Vec<f64>> = None;
+    let mut worst_cos: f64 = 1.0;
+    let mut at_rest_after = None;
+    for step in 0..1000 {
         let cmd = h
             .servo
             .step(
@@ -245,10 +251,28 @@ fn a_hold_decelerates_without_a_jump_and_keeps_the_position() {
                 max_jump = max_jump.max((a - b).abs());
             }
         }
+        // the direction of the joint velocity is kept while it ramps down: the arm stops
+        // along its path
+        let norm = cmd.qd.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let f = first_qd.get_or_insert_with(|| cmd.qd.clone());
+        let f_norm = f.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm > 1e-12 && f_norm > 0.0 {
+            let cos = f.iter().zip(&cmd.qd).map(|(a, b)| a * b).sum::<f64>() / (norm * f_norm);
+            worst_cos = worst_cos.min(cos);
+        } else if at_rest_after.is_none() {
+            at_rest_after = Some(step);
+        }
         prev_qd = Some(cmd.qd.clone());
         let s = h.sim.step(&cmd.q, &cmd.tau, 1e-3).unwrap();
         h.q_meas.copy_from_slice(s.q);
     }
+    assert!(
+        worst_cos > 1.0 - 1e-12,
+        "the direction changed: cos {worst_cos}"
+    );
+    // at rest within the hold time (0.2 s by default here: the ramp is v / decel <= 0.1 s)
+    let rest = at_rest_after.expect("comes to rest");
+    assert!(rest <= 200, "at rest after {rest} ms");
     assert_eq!(h.servo.mode(), ServoMode::Holding);
     assert!(
         max_jump <= 2.0 * 1e-3 + 1e-12,

@@ -60,6 +60,9 @@ fn config(name: &str) -> PathBuf {
         .unwrap()
         .replace("name = \"lwr\"", &format!("name = \"{name}\""))
         .replace("lockstep = false", "lockstep = true")
+        // lockstep steps the simulator through the bus
+        .replace("link = \"fri\"", "link = \"shm\"")
+        .replace("sensor = \"netft\"", "sensor = \"shm\"")
         .replace(
             "robot = \"robots/",
             &format!("robot = \"{}/", cfg.join("robots").display()),

@@ -389,6 +389,99 @@ impl Decode for SimPush {
     }
 }
 
+impl Decode for bus::OperatorCommand {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "command": self.command,
+            "reserved": self.reserved,
+            "values": self.values,
+        })
+    }
+    fn human(&self) -> String {
+        let what = match self.command {
+            bus::OperatorCommand::HOLD => "hold",
+            bus::OperatorCommand::RESUME => "resume",
+            bus::OperatorCommand::RESET => "reset",
+            bus::OperatorCommand::TARE => "tare",
+            bus::OperatorCommand::TOOL => "tool",
+            _ => "?",
+        };
+        format!(
+            "{} {what} {}",
+            head(&self.header),
+            list(&self.values[..4], 3)
+        )
+    }
+}
+
+impl Decode for bus::AdmittanceEnergy {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "energy": self.energy,
+            "port_power": self.port_power,
+            "port_work": self.port_work,
+            "generated": self.generated,
+            "started_ns": self.started_ns,
+        })
+    }
+    fn human(&self) -> String {
+        format!(
+            "{} E={:.4} J P={:.4} W work={:.4} J generated={:.3e} J",
+            head(&self.header),
+            self.energy,
+            self.port_power,
+            self.port_work,
+            self.generated
+        )
+    }
+}
+
+impl Decode for bus::AdmittanceGains {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "law": self.law,
+            "reserved": self.reserved,
+            "inertia": self.inertia,
+            "damping": self.damping,
+            "stiffness": self.stiffness,
+        })
+    }
+    fn human(&self) -> String {
+        format!(
+            "{} law {} M={} B={} K={}",
+            head(&self.header),
+            self.law,
+            list(&self.inertia, 2),
+            list(&self.damping, 2),
+            list(&self.stiffness, 2)
+        )
+    }
+}
+
+impl Decode for bus::SimFault {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "kind": self.kind,
+            "reserved": self.reserved,
+            "value": self.value,
+            "duration_s": self.duration_s,
+        })
+    }
+    fn human(&self) -> String {
+        format!(
+            "{} kind {} value={} for {:.3} s",
+            head(&self.header),
+            self.kind,
+            list(&self.value, 3),
+            self.duration_s
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

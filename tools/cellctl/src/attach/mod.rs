@@ -262,6 +262,22 @@ macro_rules! with_topic {
                 type $t = bus::SimPush;
                 $body
             }
+            "operator" => {
+                type $t = bus::OperatorCommand;
+                $body
+            }
+            "admittance/energy" => {
+                type $t = bus::AdmittanceEnergy;
+                $body
+            }
+            "admittance/gains" => {
+                type $t = bus::AdmittanceGains;
+                $body
+            }
+            "sim/fault" => {
+                type $t = bus::SimFault;
+                $body
+            }
             _ => $otherwise,
         }
     };
@@ -292,6 +308,10 @@ impl Stream for bus::Goal {}
 impl Stream for bus::SupervisorCommand {}
 impl Stream for bus::CellStatus {}
 impl Stream for bus::SimPush {}
+impl Stream for bus::OperatorCommand {}
+impl Stream for bus::AdmittanceEnergy {}
+impl Stream for bus::AdmittanceGains {}
+impl Stream for bus::SimFault {}
 
 /// A received message of any topic, type-erased, for the commands that read many topics at
 /// once (`record`, `bridge`).
