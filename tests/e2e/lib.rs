@@ -1,1 +1,221 @@
-//! End-to-end tests of the cell (see `e2e/*.rs`); this library is empty.
+//! End-to-end tests of the cell (see `e2e/*.rs`): the shared harness that starts the cell's
+//! real processes against the simulator in lockstep and watches them as a client.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use bus::{Cell, CellStatus, CompliantReference, Goal, Process, RobotState, SimPush};
+use dq::{DualQuat, UnitDualQuat, Vec8};
+
+/// `target/<profile>/dqcell`, beside this test's own executable (`target/<profile>/deps/`).
+pub fn dqcell() -> PathBuf {
+    let me = std::env::current_exe().unwrap();
+    let dir = me.parent().unwrap().parent().unwrap();
+    let exe = dir.join("dqcell");
+    assert!(
+        exe.exists(),
+        "{} not built (cargo test --workspace builds it)",
+        exe.display()
+    );
+    exe
+}
+
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A configuration for this test: the shipped one, in lockstep over shared memory, under its own cell name, with
+/// a short reference horizon and no deadband or noise, so that numbers are exact.
+pub fn config(name: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join("config/cell.toml")).unwrap();
+    let cfg = repo().join("config");
+    let text = text
+        .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+        .replace("lockstep = false", "lockstep = true")
+        // lockstep steps the simulator through the bus
+        .replace("link = \"fri\"", "link = \"shm\"")
+        .replace("sensor = \"netft\"", "sensor = \"shm\"")
+        .replace("reference_horizon_s = 0.01", "reference_horizon_s = 0.0015")
+        .replace(
+            "robot = \"robots/lwr4plus.toml\"",
+            &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
+        )
+        .replace(
+            "wrench = \"wrench/lwr4plus_sim.toml\"",
+            &format!(
+                "wrench = \"{}\"",
+                cfg.join("wrench/lwr4plus_mini45.toml").display()
+            ),
+        )
+        .replace("tool_mass = 0.3", "tool_mass = 0.0")
+        .replace(
+            "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
+            "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+        )
+        .replace(
+            "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
+            "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+        );
+    // the Mini45 file with no deadband and no filter
+    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
+        .unwrap()
+        .replace("force = 0.3", "force = 0.0")
+        .replace("force_edge = 0.3", "force_edge = 0.0")
+        .replace("moment = 0.02", "moment = 0.0")
+        .replace("moment_edge = 0.02", "moment_edge = 0.0")
+        .replace("kind = \"butterworth2\"", "kind = \"none\"")
+        .replace("cutoff_hz = 30.0", "");
+    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let wpath = dir.join("wrench.toml");
+    std::fs::write(&wpath, wrench).unwrap();
+    let text = text.replace(
+        &format!(
+            "wrench = \"{}\"",
+            cfg.join("wrench/lwr4plus_mini45.toml").display()
+        ),
+        &format!("wrench = \"{}\"", wpath.display()),
+    );
+    let path = dir.join("cell.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+pub struct Processes(pub Vec<(&'static str, Child)>, pub String);
+
+impl Processes {
+    pub fn start(config: &PathBuf, name: &str) -> Processes {
+        let mut v = Vec::new();
+        for role in ["supervisor", "sim", "servo", "admittance"] {
+            let c = Command::new(dqcell())
+                .args([role, "--config"])
+                .arg(config)
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .spawn()
+                .unwrap();
+            v.push((role, c));
+        }
+        Processes(v, name.to_string())
+    }
+
+    pub fn restart(&mut self, role: &'static str, config: &PathBuf) {
+        self.0.retain(|(r, _)| *r != role);
+        let c = Command::new(dqcell())
+            .args([role, "--config"])
+            .arg(config)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        self.0.push((role, c));
+    }
+
+    /// Sends `signal` to the process of `role` (SIGSTOP, SIGCONT, ...).
+    pub fn signal(&self, role: &str, signal: rustix::process::Signal) {
+        let (_, c) = self.0.iter().find(|(r, _)| *r == role).unwrap();
+        let pid = rustix::process::Pid::from_raw(c.id() as i32).unwrap();
+        rustix::process::kill_process(pid, signal).unwrap();
+    }
+
+    pub fn kill(&mut self, role: &str) {
+        let (_, c) = self.0.iter_mut().find(|(r, _)| *r == role).unwrap();
+        c.kill().unwrap();
+        c.wait().unwrap();
+    }
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.0 {
+            if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
+                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+            }
+        }
+        for (_, c) in &mut self.0 {
+            let until = Instant::now() + Duration::from_secs(3);
+            while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = Cell::remove_stale(&self.1);
+    }
+}
+
+pub fn pose(v: &[f64; 8]) -> UnitDualQuat {
+    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
+}
+
+pub struct Client {
+    pub states: bus::Subscriber<RobotState>,
+    pub refs: bus::Subscriber<CompliantReference>,
+    pub status: bus::Subscriber<CellStatus>,
+    pub push: bus::Publisher<SimPush>,
+    pub goal: bus::Publisher<Goal>,
+    pub operator: bus::Publisher<bus::OperatorCommand>,
+    pub state: Option<RobotState>,
+    pub reference: Option<CompliantReference>,
+    pub running: bool,
+    pub last_status: Option<CellStatus>,
+    pub _cell: Cell,
+}
+
+impl Client {
+    pub fn open(name: &str) -> Client {
+        let cell = Cell::open(name, Process::Client).unwrap();
+        Client {
+            states: cell.subscriber().unwrap(),
+            refs: cell.subscriber().unwrap(),
+            status: cell.subscriber().unwrap(),
+            push: cell.publisher().unwrap(),
+            goal: cell.publisher().unwrap(),
+            operator: cell.publisher().unwrap(),
+            state: None,
+            reference: None,
+            running: false,
+            last_status: None,
+            _cell: cell,
+        }
+    }
+
+    pub fn poll(&mut self) {
+        // a late subscriber (a restarted process) gets the goal's history when its publisher acts
+        let _ = self.goal.update_connections();
+        if let Some(s) = self.states.latest().unwrap() {
+            self.state = Some(s);
+        }
+        if let Some(r) = self.refs.latest().unwrap() {
+            self.reference = Some(r);
+        }
+        if let Some(s) = self.status.latest().unwrap() {
+            self.running = s.state == CellStatus::RUNNING;
+            self.last_status = Some(s);
+        }
+    }
+
+    /// Polls until `f` holds, or panics after `timeout`.
+    pub fn until(&mut self, what: &str, timeout: Duration, mut f: impl FnMut(&Client) -> bool) {
+        let t = Instant::now();
+        loop {
+            self.poll();
+            if f(self) {
+                return;
+            }
+            assert!(t.elapsed() < timeout, "timed out waiting for: {what}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// The servo cycle of the newest state.
+    pub fn cycle(&self) -> u64 {
+        self.state.map_or(0, |s| s.header.sequence)
+    }
+}
+
+pub fn unique(tag: &str) -> String {
+    format!("e2e-{tag}-{}", std::process::id())
+}

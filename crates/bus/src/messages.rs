@@ -315,7 +315,7 @@ impl RobotState {
 
 message! {
     /// Admittance -> all: the wrench pipeline's input and output.
-    pub struct WrenchState : type_name "dqcell::WrenchState/v1", version 1 {
+    pub struct WrenchState : type_name "dqcell::WrenchState/v1", version 2 {
         /// Sequence, timestamp, validity.
         pub header: Header,
         /// The raw sensor wrench, sensor frame, `[f; m]`.
@@ -328,8 +328,8 @@ message! {
         pub invalid_samples: u64,
         /// Cause of the last refused sample (0: none).
         pub last_error: u32,
-        /// Zero (keeps the struct free of padding).
-        pub reserved: u32,
+        /// Of the refused samples, those not finite (NaN, infinity), since start (saturating).
+        pub not_finite_samples: u32,
     }
 }
 

@@ -147,7 +147,7 @@ fn layout_hashes_are_pinned() {
         .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
     assert_eq!(
         format!("{combined:016x}"),
-        "1186ce721ddd6e1c",
+        "127f88d12fbb74bc",
         "{:#?}",
         TOPICS
             .iter()

@@ -369,6 +369,12 @@ impl AdmittanceCore {
         self.taring
     }
 
+    /// The wrench pipeline (its counters).
+    #[must_use]
+    pub fn pipeline(&self) -> &WrenchPipeline {
+        &self.pipeline
+    }
+
     /// The wrench pipeline (tare, tool change).
     pub fn pipeline_mut(&mut self) -> &mut WrenchPipeline {
         &mut self.pipeline
@@ -389,7 +395,11 @@ impl AdmittanceCore {
         // rate); the newest valid one is used
         self.since_wrench += dt;
         for s in cycle.samples {
-            self.raw = s.wrench;
+            // the raw reading is reported as is unless it is not finite (the pipeline refuses
+            // it and counts it; no non-finite number leaves the process)
+            if s.wrench.iter().all(|v| v.is_finite()) {
+                self.raw = s.wrench;
+            }
             match self.pipeline.step(s, &x) {
                 Ok(w) => {
                     self.wrench = w.wrench;

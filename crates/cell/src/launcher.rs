@@ -486,3 +486,157 @@ pub fn demo(
         samples,
     })
 }
+
+/// A process's resident memory (kB), from `/proc/<pid>/status`.
+fn resident_kb(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// What a soak run measured.
+#[derive(Clone, Debug, Default)]
+pub struct SoakSummary {
+    /// How long it ran (s).
+    pub seconds: f64,
+    /// Pushes applied.
+    pub pushes: u64,
+    /// The servo's cycles, overruns and wake-up lateness p50 / p99 / max (us), from its last
+    /// state.
+    pub cycles: u64,
+    /// See `cycles`.
+    pub overruns: u64,
+    /// See `cycles`.
+    pub lateness_us: [f64; 3],
+    /// Resident memory (kB) of each process at the start and at the end.
+    pub memory_kb: Vec<(&'static str, u64, u64)>,
+    /// Seconds the supervisor did not say running after the start.
+    pub not_running_s: f64,
+    /// The largest |x - x_c| (m).
+    pub tracking_error: f64,
+}
+
+/// `dqcell soak`: the cell for `duration` against the simulator with a random push (up to
+/// `max_force` N in a random direction, 0.5 to 3 s) every 2 to 6 s, a progress line every
+/// 10 s, and a summary: the servo's overruns and worst lateness, each process's resident
+/// memory at the start and at the end.
+pub fn soak(
+    config_path: &str,
+    config: &CellConfig,
+    extra: &[String],
+    stop: &AtomicBool,
+    duration: Duration,
+    max_force: f64,
+) -> Result<SoakSummary, RuntimeError> {
+    let mut children =
+        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
+    let mut watch = Watch::open(&config.cell.name)?;
+    let e = |e: &dyn std::fmt::Display| RuntimeError(format!("soak: {e}"));
+    let mut push = watch.cell().publisher::<SimPush>().map_err(|x| e(&x))?;
+    let started = Instant::now();
+    while !watch.running() {
+        if stop.load(Ordering::Relaxed) || started.elapsed() > Duration::from_secs(30) {
+            return Err(RuntimeError("soak: the cell did not start".into()));
+        }
+        if let Some((role, status)) = children.exited().first() {
+            return Err(RuntimeError(format!(
+                "soak: the {role} process ended ({status})"
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+        watch.poll();
+    }
+    let memory = |c: &Children| -> Vec<(&'static str, u64)> {
+        START_ORDER
+            .iter()
+            .filter_map(|r| c.pid(r).and_then(resident_kb).map(|kb| (*r, kb)))
+            .collect()
+    };
+    let at_start = memory(&children);
+    let mut summary = SoakSummary::default();
+    // a small deterministic generator (xorshift), seeded by the configuration's seed
+    let mut rng: u64 = config.sim.as_ref().map_or(1, |s| s.seed).max(1) ^ 0x9e37_79b9_7f4a_7c15;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let t0 = Instant::now();
+    let mut next_push = 2.0;
+    let mut last_report = 0.0;
+    let mut last_tick = Instant::now();
+    while t0.elapsed() < duration && !stop.load(Ordering::Relaxed) {
+        std::thread::sleep(Duration::from_millis(20));
+        watch.poll();
+        if let Some((role, status)) = children.exited().first() {
+            return Err(RuntimeError(format!(
+                "soak: the {role} process ended ({status}) after {:.0} s",
+                t0.elapsed().as_secs_f64()
+            )));
+        }
+        let dt = last_tick.elapsed().as_secs_f64();
+        last_tick = Instant::now();
+        if !watch.running() {
+            summary.not_running_s += dt;
+        }
+        if let Some((x, x_c, _)) = watch.poses() {
+            summary.tracking_error = summary
+                .tracking_error
+                .max((x.translation() - x_c.translation()).norm());
+        }
+        let t = t0.elapsed().as_secs_f64();
+        if t >= next_push {
+            // a random direction (uniform on the sphere), a random size and length
+            let z = 2.0 * next() - 1.0;
+            let phi = 2.0 * core::f64::consts::PI * next();
+            let r = (1.0 - z * z).sqrt();
+            let f = max_force * (0.2 + 0.8 * next());
+            let mut p = SimPush {
+                wrench: [f * r * phi.cos(), f * r * phi.sin(), f * z, 0.0, 0.0, 0.0],
+                duration_s: 0.5 + 2.5 * next(),
+                ..SimPush::default()
+            };
+            let _ = push.publish_stamped(&mut p, true);
+            summary.pushes += 1;
+            next_push = t + 2.0 + 4.0 * next();
+        }
+        if t - last_report >= 10.0 {
+            last_report = t;
+            let s = watch.last_state.map(|s| s.cycle).unwrap_or_default();
+            eprintln!(
+                "soak: {:6.0} s of {:.0} s, {} pushes, servo {} cycles, {} overruns, worst \
+                 lateness {:.0} us, {}",
+                t,
+                duration.as_secs_f64(),
+                summary.pushes,
+                s.cycles,
+                s.overruns,
+                s.lateness_max_ns as f64 * 1e-3,
+                watch
+                    .last_status
+                    .map_or("no status".into(), |s| s.text().to_string())
+            );
+        }
+    }
+    let at_end = memory(&children);
+    summary.seconds = t0.elapsed().as_secs_f64();
+    if let Some(s) = watch.last_state {
+        summary.cycles = s.cycle.cycles;
+        summary.overruns = s.cycle.overruns;
+        summary.lateness_us = [
+            s.cycle.lateness_p50_ns as f64 * 1e-3,
+            s.cycle.lateness_p99_ns as f64 * 1e-3,
+            s.cycle.lateness_max_ns as f64 * 1e-3,
+        ];
+    }
+    summary.memory_kb = at_start
+        .iter()
+        .map(|(r, kb)| {
+            let end = at_end.iter().find(|(e, _)| e == r).map_or(0, |(_, k)| *k);
+            (*r, *kb, end)
+        })
+        .collect();
+    children.stop();
+    Ok(summary)
+}

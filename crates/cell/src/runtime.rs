@@ -42,6 +42,8 @@ pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(50);
 /// How long the servo waits for an FRI measurement before it counts the cycle as missing
 /// (several cabinet cycles; the heartbeat goes on meanwhile).
 pub const FRI_RECEIVE_TIMEOUT: Duration = Duration::from_millis(20);
+/// How long a starting simulator looks for the cell's last robot state to resume from.
+pub const RESUME_WAIT: Duration = Duration::from_millis(300);
 /// How often a process sends its heartbeat (wall time).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(10);
 
@@ -490,11 +492,39 @@ pub fn run_sim(
         seed: s.seed,
     };
     let torque = config.servo.inner.is_torque();
+    let cell = tri!(Cell::open(&config.cell.name, Process::Sim), "sim");
+    // a restarted simulator resumes the arm where the cell last measured it (a robot does not
+    // jump because its simulator restarted): the robot state's history holds it
+    let resumed = {
+        let mut states = tri!(cell.subscriber::<RobotState>(), "sim");
+        let until = std::time::Instant::now() + RESUME_WAIT;
+        let mut last = None;
+        while last.is_none() && std::time::Instant::now() < until {
+            if let Ok(Some(st)) = states.latest()
+                && st.all_finite()
+                && st.n as usize == chain.dof()
+                && st.mode != RobotState::STARTING
+            {
+                last = Some(st);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        last
+    };
+    let q0: Vec<f64> = match &resumed {
+        Some(st) => {
+            eprintln!(
+                "sim: resuming the arm at the last measured joints (servo cycle {})",
+                st.header.sequence
+            );
+            st.q[..chain.dof()].to_vec()
+        }
+        None => s.q0.clone(),
+    };
     let mut robot = tri!(
-        SimRobot::new(&chain, &s.q0, torque, s.lag_s, sensor, Environment::Free),
+        SimRobot::new(&chain, &q0, torque, s.lag_s, sensor, Environment::Free),
         "sim"
     );
-    let cell = tri!(Cell::open(&config.cell.name, Process::Sim), "sim");
     let mut ft = SensorOut::open(config, &cell)?;
     let mut pushes = tri!(cell.subscriber::<SimPush>(), "sim");
     let mut fault_topic = tri!(cell.subscriber::<SimFault>(), "sim");
@@ -543,7 +573,7 @@ pub fn run_sim(
     let mut q = first.q.to_vec();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     eprintln!(
-        "sim: the simulated {} at q0, {} mode, {}",
+        "sim: the simulated {} at its start joints, {} mode, {}",
         chain.name(),
         if torque { "torque" } else { "position" },
         if config.cell.lockstep {
@@ -555,7 +585,8 @@ pub fn run_sim(
     if config.cell.lockstep {
         let ready = tri!(cell.notifier("measurement"), "sim");
         let command_event = tri!(cell.listener("command"), "sim");
-        let mut k: u64 = 0;
+        // resumed: the cycle count goes on from the servo's last
+        let mut k: u64 = resumed.map_or(0, |st| st.header.sequence);
         publish(
             k,
             0,
@@ -745,6 +776,7 @@ pub fn run_servo(
     while !stop.load(Ordering::Relaxed) {
         // the measurement of this cycle
         let mut link_hold: Option<[f64; 7]> = None;
+        let mut robot_commanded: Option<[f64; 7]> = None;
         let m = if let Some(f) = &mut fri {
             let got = match f.receive() {
                 Ok(g) => g,
@@ -777,6 +809,7 @@ pub fn run_servo(
             if !fm.may_command {
                 link_hold = Some(fm.commanded);
             }
+            robot_commanded = Some(fm.commanded);
             let mut jm = JointMeasurement {
                 header: bus::Header::new(f.cycles, now, true),
                 n: n as u32,
@@ -800,6 +833,9 @@ pub fn run_servo(
             let _ = ev.map(|l| l.wait(LOCKSTEP_TIMEOUT));
             let mut newest = None;
             let _ = measurements.for_each(|m| newest = Some(*m));
+            if newest.is_none() {
+                let _ = states.update_connections();
+            }
             if let (Some(m), Some(c)) = (&newest, &last_command)
                 && Some(m.header.sequence) == last_k
             {
@@ -811,6 +847,9 @@ pub fn run_servo(
             newest
         };
         let Some(m) = m else {
+            // a late subscriber (a restarted simulator looking for where the arm was) gets the
+            // state's history when the publisher acts
+            let _ = states.update_connections();
             beat.send(Heartbeat::STARTING, CycleStats::default(), false);
             continue;
         };
@@ -892,6 +931,7 @@ pub fn run_servo(
             reference: input_reference,
             hold: !supervised,
             link_hold: link_hold.as_ref().map(|q| &q[..n]),
+            commanded: robot_commanded.as_ref().map(|q| &q[..n]),
         };
         let mut answered = false;
         if let Some(cmd) = core.step(&input, dt) {
@@ -1077,7 +1117,6 @@ fn run_admittance_loop(
     let mut samples: Vec<RawSample> = Vec::with_capacity(64);
     let mut last_seq: Option<u64> = None;
     let mut last_state: Option<u64> = None;
-    let mut invalid: u64 = 0;
     let mut pending_goal: Option<Goal> = None;
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     eprintln!(
@@ -1213,18 +1252,16 @@ fn run_admittance_loop(
             let _ = references.publish(&r);
         }
         let _ = reference_ready.notify();
-        if out.last_error.is_some() {
-            invalid += 1;
-        }
+        let counts = *core.pipeline().invalid_counts();
         let c = out.compensated.map_or([0.0; 6], |c| c.vec6());
         let w = WrenchState {
             header: bus::Header::new(state.header.sequence, now_ns, out.compensated.is_some()),
             raw: out.raw,
             compensated: c,
             removed: out.compensated.map_or([0.0; 6], |c| c.removed),
-            invalid_samples: invalid,
-            last_error: u32::from(out.last_error.is_some()),
-            reserved: 0,
+            invalid_samples: counts.total(),
+            last_error: out.last_error.map_or(0, wrench_error_code),
+            not_finite_samples: u32::try_from(counts.not_finite).unwrap_or(u32::MAX),
         };
         let _ = wrenches.publish(&w);
         let e = AdmittanceEnergy {
@@ -1264,6 +1301,19 @@ fn run_admittance_loop(
 fn rotation_angle(a: &UnitDualQuat, b: &UnitDualQuat) -> f64 {
     let phi = (a.rotation().inverse() * b.rotation()).angle();
     phi.min(2.0 * core::f64::consts::PI - phi).abs()
+}
+
+/// `WrenchState.last_error`: 1 frozen sequence, 2 backwards sequence, 3 not finite, 4 beyond
+/// the rated range, 5 the pose not finite.
+fn wrench_error_code(e: wrench::WrenchStepError) -> u32 {
+    use wrench::WrenchStepError as E;
+    match e {
+        E::SequenceFrozen { .. } => 1,
+        E::SequenceBackwards { .. } => 2,
+        E::NotFinite { .. } => 3,
+        E::OutOfRange { .. } => 4,
+        E::PoseNotFinite => 5,
+    }
 }
 
 /// The gain set of a message, as the running law's kind (another law is refused).
@@ -1377,7 +1427,7 @@ pub fn run_supervisor(
     let mut last_text = String::new();
     let mut prev_state: Option<(u64, UnitDualQuat)> = None;
     let mut prev_wrench: Option<(u64, [f64; 6])> = None;
-    let mut refused_before: Option<u64> = None;
+    let mut refused_before: Option<(u64, u32)> = None;
     let mut last_raw: Option<u64> = None;
     // the newest timestamp of each watched topic, once it has spoken
     let mut seen_ns: [Option<u64>; 5] = [None; 5];
@@ -1458,9 +1508,18 @@ pub fn run_supervisor(
             core.not_finite(Watched::Wrench as u32);
         } else if let Some(w) = newest_wrench {
             seen_ns[2] = Some(w.header.timestamp_ns);
-            let delta = refused_before.map_or(0, |b| w.invalid_samples.saturating_sub(b));
+            // refused samples since the last cycle; a non-finite one is a broken sensor
+            let (delta, nan) = refused_before.map_or((0, 0), |(b, nb)| {
+                (
+                    w.invalid_samples.saturating_sub(b),
+                    w.not_finite_samples.saturating_sub(nb),
+                )
+            });
+            if nan > 0 {
+                core.not_finite(Watched::RawWrench as u32);
+            }
             core.refused_samples(delta);
-            refused_before = Some(w.invalid_samples);
+            refused_before = Some((w.invalid_samples, w.not_finite_samples));
             if w.header.is_valid() {
                 core.check_wrench(&w.compensated);
                 if let Some((k0, w0)) = prev_wrench
@@ -1473,18 +1532,31 @@ pub fn run_supervisor(
             }
         }
         // the raw samples: finite, and whether the sensor's sequence skipped
+        // (a full buffer may have overflowed: the gap to the previous cycle's last sample is then
+        // the supervisor's own loss, not the sensor's, and is not counted)
         let mut finite = true;
         let mut missing = 0;
+        let mut boundary = 0;
+        let mut batch = 0usize;
+        let previous = last_raw;
         let _ = raw.for_each(|s| {
             finite &= s.all_finite();
             seen_ns[3] = Some(s.header.timestamp_ns);
             if let Some(l) = last_raw
                 && s.sensor_sequence > l + 1
             {
-                missing += s.sensor_sequence - l - 1;
+                if batch == 0 && previous == Some(l) {
+                    boundary = s.sensor_sequence - l - 1;
+                } else {
+                    missing += s.sensor_sequence - l - 1;
+                }
             }
+            batch += 1;
             last_raw = Some(s.sensor_sequence);
         });
+        if batch < <FtSample as bus::Topic>::SETTINGS.buffer {
+            missing += boundary;
+        }
         if !finite {
             core.not_finite(Watched::RawWrench as u32);
         }
@@ -1531,7 +1603,7 @@ pub fn run_supervisor(
             Verdict::Run => "running".to_string(),
             Verdict::Warn(r) => format!("running; warning: {}", r.text()),
             Verdict::Hold(r) => holding_text(r),
-            Verdict::Stop(r) => format!("stopped (an operator's reset resumes): {}", r.text()),
+            Verdict::Stop(r) => format!("stopped until reset: {}", r.text()),
         };
         st.set_text(&text);
         if text != last_text {

@@ -42,6 +42,11 @@ pub enum InnerLoop {
         dissipation: f64,
         /// The joint speed clamp (rad/s).
         speed_limit: f64,
+        /// The joint acceleration clamp (rad/s^2): the whole acceleration is scaled down to
+        /// it (its direction kept), so a reference that jumps never makes the commanded
+        /// velocity jump.
+        #[serde(default = "default_acceleration_limit")]
+        acceleration_limit: f64,
     },
     /// TPID (4.60), torque mode, with the joint-equivalent gains of 5.4.1.
     Tpid {
@@ -78,6 +83,10 @@ pub enum InnerLoop {
     },
 }
 
+fn default_acceleration_limit() -> f64 {
+    10.0
+}
+
 impl InnerLoop {
     /// The thesis's kinematic gains (5.5): `K_P = 25`, `K_D = 10`, `k_dis = 1`, 0.2 rad/s.
     #[must_use]
@@ -87,6 +96,7 @@ impl InnerLoop {
             kd: 10.0,
             dissipation: 1.0,
             speed_limit: 0.2,
+            acceleration_limit: default_acceleration_limit(),
         }
     }
 
@@ -119,6 +129,7 @@ enum Inner {
     Kinematic {
         law: Box<SecondOrderKinematic>,
         speed_limit: f64,
+        acceleration_limit: f64,
     },
     Task(Box<TaskSpaceController>),
     Tac(Box<TaskAdaptive>),
@@ -168,6 +179,10 @@ pub struct ServoInput<'a> {
     /// robot commands itself (FRI's `cmd_jnt_pos + offset` in monitor mode). The servo holds
     /// there at rest, so that commanding resumes from where the robot is, without a jump.
     pub link_hold: Option<&'a [f64]>,
+    /// `Some(q)`: the position the robot commands now (FRI: the last command it applied).
+    /// In position mode the servo goes on from there, not from its own last command: a
+    /// command the robot dropped (late, lost) is then not made up for by a double step.
+    pub commanded: Option<&'a [f64]>,
 }
 
 /// The command of one cycle.
@@ -232,10 +247,16 @@ impl ServoCore {
                 kd,
                 dissipation,
                 speed_limit,
+                acceleration_limit,
             } => {
                 if !(speed_limit.is_finite() && *speed_limit > 0.0) {
                     return Err(ServoConfigError(format!(
                         "speed_limit = {speed_limit}: must be > 0 (rad/s)"
+                    )));
+                }
+                if !(acceleration_limit.is_finite() && *acceleration_limit > 0.0) {
+                    return Err(ServoConfigError(format!(
+                        "acceleration_limit = {acceleration_limit}: must be > 0 (rad/s^2)"
                     )));
                 }
                 let params = SecondOrderParams {
@@ -250,6 +271,7 @@ impl ServoCore {
                         SecondOrderKinematic::new(params, chain).map_err(err("kinematic"))?,
                     ),
                     speed_limit: *speed_limit,
+                    acceleration_limit: *acceleration_limit,
                 }
             }
             InnerLoop::Tpid { kp, kd, ki } => Inner::Task(Box::new(
@@ -371,6 +393,13 @@ impl ServoCore {
             self.filter.reset(input.q);
             self.mode = ServoMode::Holding;
         }
+        if let Some(c) = input.commanded
+            && !self.command.torque
+            && c.len() == n
+            && c.iter().all(|v| v.is_finite())
+        {
+            self.command.q.copy_from_slice(c);
+        }
         let (q_hat, qd_hat) = self.filter.update(input.q, dt);
         self.q_hat.copy_from_slice(q_hat);
         self.qd_hat.copy_from_slice(qd_hat);
@@ -440,7 +469,11 @@ impl ServoCore {
 
     fn track(&mut self, reference: &PoseTrajectory, dt: f64) -> Result<(), HoldCause> {
         match &mut self.inner {
-            Inner::Kinematic { law, speed_limit } => {
+            Inner::Kinematic {
+                law,
+                speed_limit,
+                acceleration_limit,
+            } => {
                 let qdd = law
                     .step(
                         &self.chain,
@@ -456,10 +489,14 @@ impl ServoCore {
                 // the speed limit scales the whole joint velocity, so the arm slows down along
                 // its path instead of leaving it (clamping each joint on its own bends the
                 // Cartesian path: 12 mm off a 5 cm move at 0.2 rad/s)
+                // the acceleration clamp scales the whole acceleration likewise
+                let a_scale = qdd
+                    .iter()
+                    .fold(1.0f64, |m, a| m.max(a.abs() / *acceleration_limit));
                 let mut worst: f64 = 1.0;
                 for ((qd, a), next) in self.command.qd.iter().zip(qdd).zip(self.next_qd.iter_mut())
                 {
-                    *next = qd + dt * a;
+                    *next = qd + dt * a / a_scale;
                     worst = worst.max(next.abs() / *speed_limit);
                 }
                 for ((qd, q), next) in self

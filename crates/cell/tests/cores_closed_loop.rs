@@ -125,6 +125,7 @@ impl Harness {
             .step(
                 &ServoInput {
                     link_hold: None,
+                    commanded: None,
                     q: &self.q_meas,
                     reference: self.reference,
                     hold: false,
@@ -238,6 +239,7 @@ fn a_hold_decelerates_without_a_jump_and_keeps_the_position() {
             .step(
                 &ServoInput {
                     link_hold: None,
+                    commanded: None,
                     q: &h.q_meas,
                     reference: h.reference,
                     hold: true,

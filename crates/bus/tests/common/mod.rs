@@ -103,7 +103,7 @@ pub fn wrench_state(v: &mut Values) -> WrenchState {
         removed: v.array(),
         invalid_samples: 2,
         last_error: 5,
-        reserved: 0,
+        not_finite_samples: 1,
     }
 }
 

@@ -65,6 +65,21 @@ enum Role {
         #[arg(long, default_value = "out/demo", value_name = "DIR")]
         out: String,
     },
+    /// The cell against the simulator for a long run with random pushes (a soak test, not
+    /// for CI): a progress line every 10 s, then the servo's overruns and worst lateness and
+    /// each process's resident memory at the start and at the end.
+    ///
+    /// Example: dqcell soak --for 3600 --max-force 15
+    Soak {
+        #[command(flatten)]
+        common: Common,
+        /// How long (s).
+        #[arg(long = "for", default_value_t = 3600.0, value_name = "SECONDS")]
+        seconds: f64,
+        /// The largest push (N).
+        #[arg(long, default_value_t = 15.0, value_name = "N")]
+        max_force: f64,
+    },
 }
 
 enum Failure {
@@ -221,6 +236,58 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let config = load(&c)?;
             let stop = stop_flag()?;
             cell::launcher::up(&c.config, &config, &passthrough(&c), &stop).map_err(runtime)
+        }
+        Role::Soak {
+            common,
+            seconds,
+            max_force,
+        } => {
+            let config = load(&common)?;
+            if !config.cell.simulated {
+                return Err(Failure::Input(format!(
+                    "soak: {} is for the real robot; the soak pushes the simulated arm",
+                    common.config
+                )));
+            }
+            if !(seconds.is_finite() && seconds > 0.0 && seconds <= 7.0 * 86400.0) {
+                return Err(Failure::Input(format!(
+                    "--for {seconds}: a duration in (0, 604800] s"
+                )));
+            }
+            if !(max_force.is_finite() && max_force > 0.0 && max_force <= 100.0) {
+                return Err(Failure::Input(format!(
+                    "--max-force {max_force}: a force in (0, 100] N"
+                )));
+            }
+            let stop = stop_flag()?;
+            let s = cell::launcher::soak(
+                &common.config,
+                &config,
+                &passthrough(&common),
+                &stop,
+                std::time::Duration::from_secs_f64(seconds),
+                max_force,
+            )
+            .map_err(runtime)?;
+            println!("dqcell soak: summary");
+            println!(
+                "  {:.0} s, {} pushes, the supervisor not running for {:.1} s",
+                s.seconds, s.pushes, s.not_running_s
+            );
+            println!(
+                "  servo: {} cycles, {} overruns; lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us",
+                s.cycles, s.overruns, s.lateness_us[0], s.lateness_us[1], s.lateness_us[2]
+            );
+            println!(
+                "  tracking |x - x_c|: at most {:.2} mm",
+                s.tracking_error * 1e3
+            );
+            for (role, start, end) in &s.memory_kb {
+                println!(
+                    "  {role:<11} resident memory {start} kB at the start, {end} kB at the end"
+                );
+            }
+            Ok(())
         }
         Role::Demo { common, out } => {
             let config = load(&common)?;

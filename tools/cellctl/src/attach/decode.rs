@@ -246,7 +246,7 @@ impl Decode for WrenchState {
             "removed": self.removed,
             "invalid_samples": self.invalid_samples,
             "last_error": self.last_error,
-            "reserved": self.reserved,
+            "not_finite_samples": self.not_finite_samples,
         })
     }
     fn human(&self) -> String {

@@ -1,0 +1,113 @@
+//! The servo over a robot link that drops commands (FRI under load): it goes on from where
+//! the robot is commanded, so a dropped command is never made up for by a double step; and
+//! while the link does not take commands it holds at rest where the robot is.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use cell::servo::{HoldCause, InnerLoop, ServoCore, ServoInput, ServoMode};
+use control::admittance::PoseTrajectory;
+use model::kinematics::forward_kinematics;
+use model::{ChainData, Robot, SerialChain};
+
+struct Src;
+impl model::DescriptionSource for Src {
+    fn read(&mut self, path: &str) -> Result<String, String> {
+        std::fs::read_to_string(path).map_err(|e| e.to_string())
+    }
+}
+
+fn lwr() -> SerialChain {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/robots/lwr4plus.toml"
+    );
+    match model::description::load(&mut Src, path).unwrap().robot {
+        Robot::Serial(c) => c,
+        Robot::BimanualMobile(_) => panic!(),
+    }
+}
+
+const Q0: [f64; 7] = [0.0, 0.5, 1.2, -1.4, 0.0, 0.6, 0.0];
+const SPEED: f64 = 0.2;
+const DT: f64 = 1e-3;
+
+#[test]
+fn a_dropped_command_is_not_made_up_for_and_monitor_mode_holds_where_the_robot_is() {
+    let chain = lwr();
+    let mut data = ChainData::new(&chain);
+    let x0 = *forward_kinematics(&chain, &mut data, &Q0).unwrap();
+    // a reference 10 cm away: the servo runs at its speed limit
+    let target = dq::UnitDualQuat::from_rotation_translation(
+        &x0.rotation(),
+        &(x0.translation() + dq::Vec3::new(0.1, 0.0, 0.0)),
+    );
+    let reference = Some((PoseTrajectory::at_rest(target), true));
+    let mut servo = ServoCore::new(&chain, &InnerLoop::default_kinematic(), 1.0, 2.0)
+        .unwrap()
+        .with_hold_time(0.2)
+        .unwrap();
+    // the robot: applies a command unless it is dropped (every 7th here)
+    let mut robot = Q0.to_vec();
+    let mut worst_step: f64 = 0.0;
+    for k in 0..2000 {
+        let commanded = robot.clone();
+        let cmd = servo
+            .step(
+                &ServoInput {
+                    q: &robot,
+                    reference,
+                    hold: false,
+                    link_hold: None,
+                    commanded: Some(&commanded),
+                },
+                DT,
+            )
+            .unwrap()
+            .clone();
+        for (c, r) in cmd.q.iter().zip(&robot) {
+            worst_step = worst_step.max((c - r).abs());
+        }
+        if k % 7 != 3 {
+            robot.copy_from_slice(&cmd.q);
+        }
+    }
+    assert_eq!(servo.mode(), ServoMode::Tracking);
+    assert!(
+        worst_step <= SPEED * DT + 1e-12,
+        "a command {worst_step} rad from where the robot is, beyond one step"
+    );
+    // the robot stops taking commands: the servo holds where the robot commands, at rest
+    let held = robot.clone();
+    let cmd = servo
+        .step(
+            &ServoInput {
+                q: &robot,
+                reference,
+                hold: false,
+                link_hold: Some(&held),
+                commanded: Some(&held),
+            },
+            DT,
+        )
+        .unwrap()
+        .clone();
+    assert_eq!(servo.hold_cause(), Some(HoldCause::Link));
+    assert_eq!(cmd.q, held);
+    assert!(cmd.qd.iter().all(|v| *v == 0.0));
+    // and commanding resumes from there, within one step
+    let cmd = servo
+        .step(
+            &ServoInput {
+                q: &robot,
+                reference,
+                hold: false,
+                link_hold: None,
+                commanded: Some(&held),
+            },
+            DT,
+        )
+        .unwrap()
+        .clone();
+    for (c, h) in cmd.q.iter().zip(&held) {
+        assert!((c - h).abs() <= SPEED * DT + 1e-12);
+    }
+}
