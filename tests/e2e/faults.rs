@@ -342,6 +342,44 @@ fn killed_or_stalled_processes_hold_the_servo_and_the_cell_resumes_without_a_jum
     let jump = r.worst_x_c_jump(k_start);
     eprintln!("worst second difference of x_c over the run: {jump:.3e} m");
     assert!(jump < 1e-6, "x_c jumped: second difference {jump} m");
+
+    // the admittance, mid-motion: the servo holds; restarted, its first reference is the
+    // measured pose (the arm's, not the dead process's x_c)
+    p.kill("admittance");
+    until(
+        &mut c,
+        &mut r,
+        "the servo's hold (admittance killed)",
+        Duration::from_secs(10),
+        |c| c.state.is_some_and(|s| s.mode == RobotState::HOLDING),
+    );
+    watch(&mut c, &mut r, Duration::from_millis(300));
+    let last_before = r.x_c.last().map_or(0, |(k, _)| *k);
+    p.restart("admittance", &cfg);
+    until(
+        &mut c,
+        &mut r,
+        "tracking after the admittance's restart",
+        Duration::from_secs(30),
+        tracking,
+    );
+    let (k_first, x_c_first) = *r
+        .x_c
+        .iter()
+        .find(|(k, _)| *k > last_before)
+        .expect("a reference after the restart");
+    // the measured pose of the cycle the first reference answered: the arm was at rest, held
+    let x = pose(&c.state.unwrap().pose).translation();
+    let off = (0..3)
+        .map(|i| (x_c_first[i] - x[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    eprintln!("restarted admittance: first x_c (cycle {k_first}) {off:.3e} m from the arm");
+    assert!(
+        off < 1e-6,
+        "the restarted admittance's x_c is {off} m from the arm"
+    );
+    r.check_commands("admittance killed and restarted");
 }
 
 /// The wrench faults of the simulated sensor, one after the other, each ending in its
