@@ -111,3 +111,63 @@ fn a_dropped_command_is_not_made_up_for_and_monitor_mode_holds_where_the_robot_i
         assert!((c - h).abs() <= SPEED * DT + 1e-12);
     }
 }
+
+#[test]
+fn a_reference_that_jumps_is_shaped_by_the_speed_and_acceleration_clamps() {
+    let chain = lwr();
+    let mut data = ChainData::new(&chain);
+    let x0 = *forward_kinematics(&chain, &mut data, &Q0).unwrap();
+    let mut servo = ServoCore::new(&chain, &InnerLoop::default_kinematic(), 1.0, 2.0)
+        .unwrap()
+        .with_hold_time(0.2)
+        .unwrap();
+    let here = Some((PoseTrajectory::at_rest(x0), true));
+    // at rest on the reference, then the reference jumps 10 cm and 0.5 rad
+    let jumped = x0
+        * dq::UnitDualQuat::from_rotation_translation(
+            &dq::UnitQuat::from_axis_angle(&dq::Vec3::z_axis(), 0.5),
+            &dq::Vec3::new(0.1, 0.0, 0.0),
+        );
+    let there = Some((PoseTrajectory::at_rest(jumped), true));
+    let mut q = Q0.to_vec();
+    let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
+    let (mut max_speed, mut max_step, mut max_dqd) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..8000 {
+        let reference = if k < 100 { here } else { there };
+        let cmd = servo
+            .step(
+                &ServoInput {
+                    q: &q,
+                    reference,
+                    hold: false,
+                    link_hold: None,
+                    commanded: None,
+                },
+                DT,
+            )
+            .unwrap()
+            .clone();
+        assert!(cmd.q.iter().chain(&cmd.qd).all(|v| v.is_finite()));
+        for (i, v) in cmd.qd.iter().enumerate() {
+            max_speed = max_speed.max(v.abs());
+            if let Some((pq, pqd)) = &prev {
+                max_step = max_step.max((cmd.q[i] - pq[i]).abs());
+                max_dqd = max_dqd.max((v - pqd[i]).abs());
+            }
+        }
+        prev = Some((cmd.q.clone(), cmd.qd.clone()));
+        q.copy_from_slice(&cmd.q);
+    }
+    // never passed through: at most the speed clamp, one step a cycle, and the acceleration
+    // clamp (10 rad/s^2, twice over one period for the speed clamp's rescaling)
+    assert!(max_speed <= SPEED + 1e-12, "{max_speed} rad/s");
+    assert!(max_step <= SPEED * DT + 1e-12, "{max_step} rad in a cycle");
+    assert!(
+        max_dqd <= 2.0 * 10.0 * DT + 1e-12,
+        "{max_dqd} rad/s in a cycle"
+    );
+    // and it gets there
+    let x = *forward_kinematics(&chain, &mut data, &q).unwrap();
+    let off = (x.translation() - jumped.translation()).norm();
+    assert!(off < 1e-3, "{off} m from the jumped reference after 7.9 s");
+}
