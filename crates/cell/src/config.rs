@@ -111,6 +111,10 @@ pub struct CellSection {
     /// `link = "shm"` and `sensor = "shm"`.
     #[serde(default)]
     pub lockstep: bool,
+    /// The log filter, `RUST_LOG`-style directives (`"info"`, `"cell=debug"`): used when
+    /// neither `--log` nor `RUST_LOG` gives one; unset, `"info"` (see [`crate::logging`]).
+    #[serde(default)]
+    pub log: Option<String>,
 }
 
 fn default_link() -> Link {
@@ -574,6 +578,18 @@ impl CellConfig {
                 "name",
                 format!("\"{name}\" must be 1 to 32 characters of a-z, 0-9, _ and -"),
             ));
+        }
+        if let Some(log) = &self.cell.log {
+            crate::logging::parse_filter(log).map_err(|reason| {
+                fail(
+                    "cell",
+                    "log",
+                    format!(
+                        "\"{log}\": not a log filter ({reason}); give directives such as \"info\" \
+                         or \"cell=debug\""
+                    ),
+                )
+            })?;
         }
         if let (true, Some(sim)) = (self.cell.simulated, &self.sim) {
             if sim.q0.iter().any(|v| !v.is_finite()) {

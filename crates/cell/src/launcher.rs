@@ -38,7 +38,7 @@ impl Children {
         if let Ok(c) = Cell::remove_stale(cell_name)
             && c.removed > 0
         {
-            eprintln!(
+            tracing::info!(
                 "dqcell: removed {} stale node(s) of an earlier run",
                 c.removed
             );
@@ -234,7 +234,7 @@ pub fn up(
         let gone = children.exited();
         if !gone.is_empty() && !stop.load(Ordering::Relaxed) {
             for (role, status) in &gone {
-                eprintln!("dqcell: the {role} process ended ({status})");
+                tracing::error!("dqcell: the {role} process ended ({status})");
             }
             children.stop();
             return Err(RuntimeError(
@@ -242,7 +242,7 @@ pub fn up(
             ));
         }
         if !announced && watch.running() {
-            eprintln!(
+            tracing::info!(
                 "dqcell: cell \"{}\" running after {:.1} s (Ctrl-C stops it)",
                 config.cell.name,
                 started.elapsed().as_secs_f64()
@@ -262,7 +262,7 @@ pub fn up(
             println!("{}", status_line(&watch, &mut last_cycles, dt));
         }
     }
-    eprintln!("dqcell: stopping");
+    tracing::info!("dqcell: stopping");
     children.stop();
     Ok(())
 }
@@ -349,7 +349,7 @@ pub fn demo(
     let mut push = watch.cell().publisher::<SimPush>().map_err(|x| e(&x))?;
     let mut goal = watch.cell().publisher::<Goal>().map_err(|x| e(&x))?;
     let started = Instant::now();
-    eprintln!(
+    tracing::info!(
         "demo: starting the cell \"{}\" against the simulator",
         config.cell.name
     );
@@ -374,7 +374,7 @@ pub fn demo(
             ));
         }
     }
-    eprintln!(
+    tracing::info!(
         "demo: cell running after {:.1} s; the tare is in",
         started.elapsed().as_secs_f64()
     );
@@ -401,7 +401,7 @@ pub fn demo(
         }
         let t = t0.elapsed().as_secs_f64();
         if step < script.len() && t >= script[step].0 {
-            eprintln!("demo: t = {:5.1} s  {}", t, script[step].1);
+            tracing::info!("demo: t = {:5.1} s  {}", t, script[step].1);
             let mut send = |w: [f64; 6], d: f64| {
                 let mut p = SimPush {
                     wrench: w,
@@ -604,7 +604,7 @@ pub fn soak(
         if t - last_report >= 10.0 {
             last_report = t;
             let s = watch.last_state.map(|s| s.cycle).unwrap_or_default();
-            eprintln!(
+            tracing::info!(
                 "soak: {:6.0} s of {:.0} s, {} pushes, servo {} cycles, {} overruns, worst \
                  lateness {:.0} us, {}",
                 t,

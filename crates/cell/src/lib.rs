@@ -13,13 +13,16 @@
 //! - [`sim_robot::SimRobot`]: the simulated LWR4+ and its wrist F/T sensor, driven by the servo's
 //!   commands;
 //! - [`link`]: the robot and sensor links over their wire protocols (KUKA FRI, ATI Net F/T RDT):
-//!   the servo's FRI side, the simulator's cabinet arm and sensor, the admittance's sensor thread.
+//!   the servo's FRI side, the simulator's cabinet arm and sensor, the admittance's sensor thread;
+//! - [`logging`]: every process's `tracing` subscriber (the filter from `--log`, `RUST_LOG` or
+//!   `cell.log`; a terminal, journal or plain format).
 
 pub mod admittance;
 pub mod config;
 pub mod goal;
 pub mod launcher;
 pub mod link;
+pub mod logging;
 pub mod runtime;
 pub mod servo;
 pub mod sim_robot;

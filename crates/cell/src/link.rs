@@ -316,7 +316,7 @@ pub fn open_netft_driver(config: &CellConfig) -> Result<netft::Driver, RuntimeEr
             "netft: binding {local} for the sensor {sensor}: {e}"
         ))
     })?;
-    eprintln!("admittance: Net F/T driver on {local}, sensor {sensor}");
+    tracing::info!("admittance: Net F/T driver on {local}, sensor {sensor}");
     Ok(driver)
 }
 
@@ -358,7 +358,7 @@ pub fn run_netft_driver(
                 }
             }
             Err(e) => {
-                eprintln!("admittance: Net F/T socket: {e}");
+                tracing::warn!("admittance: Net F/T socket: {e}");
                 std::thread::sleep(Duration::from_millis(20));
             }
         }

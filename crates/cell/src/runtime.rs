@@ -227,7 +227,7 @@ impl Beat {
 fn prepare_rt(config: &rt::LoopConfig, what: &str) -> Result<(), RuntimeError> {
     match rt::prepare(config) {
         Ok(applied) => {
-            eprintln!("{what}: {applied}");
+            tracing::info!("{what}: {applied}");
             Ok(())
         }
         Err(e) => Err(RuntimeError(format!("{what}: {e}"))),
@@ -241,7 +241,7 @@ fn apply_pushes(robot: &mut SimRobot, pushes: &mut bus::Subscriber<SimPush>) {
             Vec3::new(p.wrench[3], p.wrench[4], p.wrench[5]),
         );
         if let Err(e) = robot.push(w, p.duration_s) {
-            eprintln!("sim: {e}");
+            tracing::warn!("sim: {e}");
         }
     });
 }
@@ -275,7 +275,7 @@ impl SensorFaults {
                         *b += v;
                     }
                 }
-                _ => eprintln!(
+                _ => tracing::warn!(
                     "sim: fault {} refused (unknown kind or non-finite value)",
                     f.kind
                 ),
@@ -333,7 +333,7 @@ impl SensorOut {
                     LatestWrench::default(),
                 )
                 .map_err(|e| RuntimeError(format!("sim: serving RDT on {sensor}: {e}")))?;
-                eprintln!("sim: the Net F/T sensor served on {sensor}");
+                tracing::info!("sim: the Net F/T sensor served on {sensor}");
                 Ok(SensorOut::NetFt(Box::new(s)))
             }
         }
@@ -417,7 +417,7 @@ fn run_sim_cabinet(
     // within the cycle); one that comes later is still taken before the next tick
     let answer_within = Duration::from_secs_f64(0.5 * cycle_s);
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    eprintln!(
+    tracing::info!(
         "sim: the simulated {} behind an FRI cabinet on {cabinet} ({} control), sending to {servo}",
         chain.name(),
         if torque {
@@ -438,11 +438,11 @@ fn run_sim_cabinet(
                     let _ = socket.wait_answer(answer_within, bus::monotonic_ns);
                 }
                 if last_state != Some((tick.state, tick.quality)) {
-                    eprintln!("sim: FRI {:?}, quality {:?}", tick.state, tick.quality);
+                    tracing::info!("sim: FRI {:?}, quality {:?}", tick.state, tick.quality);
                     last_state = Some((tick.state, tick.quality));
                 }
             }
-            Err(e) => eprintln!("sim: FRI: {e}"),
+            Err(e) => tracing::warn!("sim: FRI: {e}"),
         }
         k += 1;
         let arm = socket.sim().arm();
@@ -457,7 +457,7 @@ fn run_sim_cabinet(
         );
     }
     let st = socket.sim().stats();
-    eprintln!(
+    tracing::info!(
         "sim: FRI cabinet: {} sent, {} answered in time, {} missed, {} late, {} foreign, {} drops \
          to MON, {} refused",
         st.sent,
@@ -513,7 +513,7 @@ pub fn run_sim(
     };
     let q0: Vec<f64> = match &resumed {
         Some(st) => {
-            eprintln!(
+            tracing::info!(
                 "sim: resuming the arm at the last measured joints (servo cycle {})",
                 st.header.sequence
             );
@@ -572,7 +572,7 @@ pub fn run_sim(
     let (mut wrench, mut seq) = (first.wrench, first.sensor_sequence);
     let mut q = first.q.to_vec();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    eprintln!(
+    tracing::info!(
         "sim: the simulated {} at its start joints, {} mode, {}",
         chain.name(),
         if torque { "torque" } else { "position" },
@@ -716,7 +716,7 @@ pub fn run_servo(
     let mut fri = if over_fri {
         prepare_rt(&config.servo.rt.loop_config(config.servo.rate_hz), "servo")?;
         let f = FriServo::open(config, &chain, FRI_RECEIVE_TIMEOUT)?;
-        eprintln!(
+        tracing::info!(
             "servo: FRI on {}, accepting the cabinet {} only",
             f.local_addr()
                 .map_or_else(|| "?".to_string(), |a| a.to_string()),
@@ -769,7 +769,7 @@ pub fn run_servo(
         None
     };
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    eprintln!("servo: {} at {} Hz", chain.name(), config.servo.rate_hz);
+    tracing::info!("servo: {} at {} Hz", chain.name(), config.servo.rate_hz);
     let mut last_k: Option<u64> = None;
     let mut last_command: Option<JointCommand> = None;
     let mut pose_data = model::ChainData::new(&chain);
@@ -781,7 +781,7 @@ pub fn run_servo(
             let got = match f.receive() {
                 Ok(g) => g,
                 Err(e) => {
-                    eprintln!("servo: {e}");
+                    tracing::warn!("servo: {e}");
                     None
                 }
             };
@@ -963,7 +963,7 @@ pub fn run_servo(
                         Some(&c.q[..n])
                     };
                     if let Err(e) = f.answer(to_robot) {
-                        eprintln!("servo: {e}");
+                        tracing::warn!("servo: {e}");
                     }
                 }
                 let _ = commands.publish(&c);
@@ -974,7 +974,7 @@ pub fn run_servo(
         if let (Some(f), false) = (&mut fri, answered) {
             // every measurement is answered: without a command, the cabinet's own position
             if let Err(e) = f.answer(None) {
-                eprintln!("servo: {e}");
+                tracing::warn!("servo: {e}");
             }
         }
         if let (Some(_), Some(t)) = (&fri, last_rx_ns) {
@@ -997,7 +997,7 @@ pub fn run_servo(
     }
     if let Some(f) = &fri {
         let st = f.stats();
-        eprintln!(
+        tracing::info!(
             "servo: FRI: {} measurements answered ({} commanded, {} echoed), {} missing, {} late, \
              {} malformed, {} out of order, {} foreign, {} drops to MON",
             st.answered,
@@ -1032,7 +1032,7 @@ pub fn run_admittance(
         let result = run_admittance_loop(config_path, config, stop);
         quit.store(true, Ordering::Relaxed);
         match sensor.join() {
-            Ok(Ok(st)) => eprintln!(
+            Ok(Ok(st)) => tracing::info!(
                 "admittance: Net F/T: {} samples, {} missing in {} gaps, {} out of order, {} \
                  malformed, {} foreign, {} flagged",
                 st.yielded,
@@ -1043,8 +1043,8 @@ pub fn run_admittance(
                 st.foreign,
                 st.status_flagged
             ),
-            Ok(Err(e)) => eprintln!("admittance: {e}"),
-            Err(_) => eprintln!("admittance: the Net F/T thread ended abnormally"),
+            Ok(Err(e)) => tracing::error!("admittance: {e}"),
+            Err(_) => tracing::error!("admittance: the Net F/T thread ended abnormally"),
         }
         result
     })
@@ -1119,9 +1119,10 @@ fn run_admittance_loop(
     let mut last_state: Option<u64> = None;
     let mut pending_goal: Option<Goal> = None;
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    eprintln!(
+    tracing::info!(
         "admittance: {:?} at {} Hz",
-        config.admittance.law, config.admittance.rate_hz
+        config.admittance.law,
+        config.admittance.rate_hz
     );
     let ratio = (config.servo.rate_hz / config.admittance.rate_hz)
         .round()
@@ -1162,7 +1163,7 @@ fn run_admittance_loop(
                 goal.move_to_within(&pose_of(&g.x), g.duration_s, &goal_limits)
                     .map(|used| {
                         if used > g.duration_s {
-                            eprintln!(
+                            tracing::warn!(
                                 "admittance: goal slowed down to the speed limits: {used:.2} s \
                                  instead of {:.2} s",
                                 g.duration_s
@@ -1178,22 +1179,22 @@ fn run_admittance_loop(
                 )
             };
             if let Err(e) = result {
-                eprintln!("admittance: {e}");
+                tracing::warn!("admittance: {e}");
             }
         }
         // a new gain set: validated, refused sets leave the running gains
         let _ = gains.for_each(|g| match gains_of(g, &running_law) {
             Ok(law) => match core.set_gains(&law) {
-                Ok(()) => eprintln!("admittance: new gains: {law:?}"),
-                Err(e) => eprintln!("admittance: gain set refused: {e}"),
+                Ok(()) => tracing::info!("admittance: new gains: {law:?}"),
+                Err(e) => tracing::warn!("admittance: gain set refused: {e}"),
             },
-            Err(e) => eprintln!("admittance: gain set refused: {e}"),
+            Err(e) => tracing::warn!("admittance: gain set refused: {e}"),
         });
         // an operator's tare or tool change (validated by the pipeline)
         let _ = operator.for_each(|c| match c.command {
             OperatorCommand::TARE => match core.pipeline_mut().tare() {
-                Ok(()) => eprintln!("admittance: taring"),
-                Err(e) => eprintln!("admittance: tare refused: {e}"),
+                Ok(()) => tracing::info!("admittance: taring"),
+                Err(e) => tracing::warn!("admittance: tare refused: {e}"),
             },
             OperatorCommand::TOOL => {
                 let tool = wrench::ToolParams {
@@ -1201,8 +1202,8 @@ fn run_admittance_loop(
                     center_of_mass: [c.values[1], c.values[2], c.values[3]],
                 };
                 match core.pipeline_mut().change_tool(&tool) {
-                    Ok(()) => eprintln!("admittance: tool changed: {tool:?}"),
-                    Err(e) => eprintln!("admittance: tool change refused: {e}"),
+                    Ok(()) => tracing::info!("admittance: tool changed: {tool:?}"),
+                    Err(e) => tracing::warn!("admittance: tool change refused: {e}"),
                 }
             }
             _ => {}
@@ -1233,7 +1234,7 @@ fn run_admittance_loop(
         ) {
             Ok(o) => o,
             Err(e) => {
-                eprintln!("admittance: {e}");
+                tracing::warn!("admittance: {e}");
                 continue;
             }
         };
@@ -1607,7 +1608,11 @@ pub fn run_supervisor(
         };
         st.set_text(&text);
         if text != last_text {
-            eprintln!("supervisor: {text}");
+            match verdict {
+                Verdict::Run => tracing::info!("supervisor: {text}"),
+                Verdict::Warn(_) | Verdict::Hold(_) => tracing::warn!("supervisor: {text}"),
+                Verdict::Stop(_) => tracing::error!("supervisor: {text}"),
+            }
             last_text = text;
         }
         let _ = status.publish_stamped(&mut st, true);

@@ -58,6 +58,25 @@ fn a_value_out_of_range_names_the_key_its_line_and_the_range() {
 }
 
 #[test]
+fn a_log_filter_that_does_not_parse_is_refused_at_its_line() {
+    let (path, text) = shipped();
+    let e = refused(|t| t.replace("log = \"info\"", "log = \"cell=loud\""));
+    assert_eq!(e.line, line_of(&text, "log = \"info\""), "{e}");
+    assert!(
+        e.reason.contains("cell.log") && e.reason.contains("\"cell=loud\""),
+        "{e}"
+    );
+    let c = CellConfig::parse(
+        &path,
+        &text.replace("log = \"info\"", "log = \"warn,cell=debug\""),
+    )
+    .unwrap();
+    assert_eq!(c.cell.log.as_deref(), Some("warn,cell=debug"));
+    let c = CellConfig::parse(&path, &text.replace("log = \"info\"\n", "")).unwrap();
+    assert_eq!(c.cell.log, None);
+}
+
+#[test]
 fn a_wrong_type_and_a_missing_table_are_refused() {
     let e = refused(|t| t.replace("rate_hz = 1000.0", "rate_hz = \"fast\""));
     assert!(e.line > 0, "{e}");

@@ -10,8 +10,9 @@
 //! - UDP loopback: a 296-byte datagram a millisecond between two threads of this process,
 //!   blocking receive.
 //!
-//! Usage: `cell_latency [--config config/cell.toml] [--samples 100000]` (samples of `ft/raw`;
-//! the cell runs for about that many milliseconds).
+//! Usage: `cell_latency [--config config/cell.toml] [--samples 100000] [--log FILTER]`
+//! (samples of `ft/raw`; the cell runs for about that many milliseconds; the log filter as
+//! `dqcell --log`, passed on to the cell's processes).
 
 use std::collections::HashMap;
 use std::net::UdpSocket;
@@ -72,7 +73,7 @@ fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            cell::logging::report_failure(&e);
             std::process::ExitCode::from(1)
         }
     }
@@ -91,7 +92,9 @@ fn run() -> Result<(), String> {
         .map(|s| s.parse().map_err(|_| format!("--samples {s}: not a count")))
         .transpose()?
         .unwrap_or(100_000);
+    let log = arg("--log");
     let mut config = CellConfig::load(&config_path).map_err(|e| e.to_string())?;
+    cell::logging::init(log.as_deref(), config.cell.log.as_deref()).map_err(|e| e.to_string())?;
     config.cell.lockstep = false;
     let name = format!("latency-{}", std::process::id());
     config.cell.name = name.clone();
@@ -100,13 +103,12 @@ fn run() -> Result<(), String> {
         let s = stop.clone();
         ctrlc::set_handler(move || s.store(true, Ordering::Relaxed)).map_err(|e| e.to_string())?;
     }
-    let mut children = Children::start(
-        &config_path,
-        &name,
-        config.cell.simulated,
-        &["--cell".into(), name.clone()],
-    )
-    .map_err(|e| e.to_string())?;
+    let mut extra = vec!["--cell".to_string(), name.clone()];
+    if let Some(filter) = log {
+        extra.extend(["--log".to_string(), filter]);
+    }
+    let mut children = Children::start(&config_path, &name, config.cell.simulated, &extra)
+        .map_err(|e| e.to_string())?;
     let cell = Cell::open(&name, Process::Client).map_err(|e| e.to_string())?;
     let mut ft = cell.subscriber::<FtSample>().map_err(|e| e.to_string())?;
     let mut refs = cell
@@ -127,7 +129,7 @@ fn run() -> Result<(), String> {
         let _ = refs.for_each(|_| {});
         std::thread::sleep(Duration::from_millis(5));
     }
-    eprintln!("cell_latency: the cell is tracking; measuring {samples} F/T samples ...");
+    tracing::info!("cell_latency: the cell is tracking; measuring {samples} F/T samples ...");
     let udp_stop = Arc::new(AtomicBool::new(false));
     let udp = {
         let s = udp_stop.clone();
@@ -170,7 +172,7 @@ fn run() -> Result<(), String> {
         }
         if last_report.elapsed() > Duration::from_secs(10) {
             last_report = Instant::now();
-            eprintln!("cell_latency: {} of {samples}", hop_ft.len());
+            tracing::info!("cell_latency: {} of {samples}", hop_ft.len());
         }
         if let Some((role, status)) = children.exited().first() {
             return Err(format!("the {role} process ended ({status})"));

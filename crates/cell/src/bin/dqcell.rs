@@ -38,6 +38,11 @@ struct Common {
     /// used. `--lockstep` implies it.
     #[arg(long)]
     sim: bool,
+    /// The log filter, RUST_LOG-style directives (e.g. "debug", "warn,cell=debug"): wins over
+    /// the RUST_LOG environment variable, which wins over `cell.log`; else "info". `up`, `demo`
+    /// and `soak` pass it on to every process.
+    #[arg(long, value_name = "FILTER")]
+    log: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -138,7 +143,19 @@ fn passthrough(common: &Common) -> Vec<String> {
         v.push("--cell".to_string());
         v.push(name.clone());
     }
+    if let Some(filter) = &common.log {
+        v.push("--log".to_string());
+        v.push(filter.clone());
+    }
     v
+}
+
+/// The configuration, then the process's logs from `--log`, `RUST_LOG` or `cell.log`.
+fn start(common: &Common) -> Result<CellConfig, Failure> {
+    let config = load(common)?;
+    cell::logging::init(common.log.as_deref(), config.cell.log.as_deref())
+        .map_err(|e| Failure::Input(e.to_string()))?;
+    Ok(config)
 }
 
 fn runtime(e: RuntimeError) -> Failure {
@@ -207,22 +224,22 @@ fn write_demo(out: &str, summary: &cell::launcher::DemoSummary) -> Result<(), Fa
 fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Role::Servo(c) => {
-            let config = load(&c)?;
+            let config = start(&c)?;
             let stop = stop_flag()?;
             cell::runtime::run_servo(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Admittance(c) => {
-            let config = load(&c)?;
+            let config = start(&c)?;
             let stop = stop_flag()?;
             cell::runtime::run_admittance(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Supervisor(c) => {
-            let config = load(&c)?;
+            let config = start(&c)?;
             let stop = stop_flag()?;
             cell::runtime::run_supervisor(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Sim(c) => {
-            let config = load(&c)?;
+            let config = start(&c)?;
             if !config.cell.simulated {
                 return Err(Failure::Input(format!(
                     "sim: {} has cell.simulated = false: the real robot is this cell's robot",
@@ -233,7 +250,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             cell::runtime::run_sim(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Up(c) => {
-            let config = load(&c)?;
+            let config = start(&c)?;
             let stop = stop_flag()?;
             cell::launcher::up(&c.config, &config, &passthrough(&c), &stop).map_err(runtime)
         }
@@ -242,7 +259,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             seconds,
             max_force,
         } => {
-            let config = load(&common)?;
+            let config = start(&common)?;
             if !config.cell.simulated {
                 return Err(Failure::Input(format!(
                     "soak: {} is for the real robot; the soak pushes the simulated arm",
@@ -290,7 +307,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             Ok(())
         }
         Role::Demo { common, out } => {
-            let config = load(&common)?;
+            let config = start(&common)?;
             if !config.cell.simulated {
                 return Err(Failure::Input(format!(
                     "demo: {} is for the real robot (cell.simulated = false); the demo pushes the \
@@ -359,11 +376,11 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(m)) => {
-            eprintln!("error: {m}");
+            cell::logging::report_failure(&m);
             ExitCode::from(2)
         }
         Err(Failure::Runtime(m)) => {
-            eprintln!("error: {m}");
+            cell::logging::report_failure(&m);
             ExitCode::from(1)
         }
     }
