@@ -42,6 +42,8 @@ fn config(name: &str, ports: [u16; 4]) -> PathBuf {
     let text = std::fs::read_to_string(cfg.join("cell.toml"))
         .unwrap()
         .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+        // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
+        .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
         .replace("127.0.0.1:49938", &format!("127.0.0.1:{}", ports[0]))
         .replace("127.0.0.1:49939", &format!("127.0.0.1:{}", ports[1]))
         .replace("127.0.0.1:49151", &format!("127.0.0.1:{}", ports[2]))

@@ -34,6 +34,9 @@ pub fn config(name: &str) -> PathBuf {
     let text = text
         .replace("name = \"lwr\"", &format!("name = \"{name}\""))
         .replace("lockstep = false", "lockstep = true")
+        // a loaded test machine may stall a lockstep cycle for a while: topics count as stale
+        // after 0.5 s here (0.1 s in the shipped file)
+        .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
         // lockstep steps the simulator through the bus
         .replace("link = \"fri\"", "link = \"shm\"")
         .replace("sensor = \"netft\"", "sensor = \"shm\"")

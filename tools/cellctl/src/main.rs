@@ -56,6 +56,16 @@ enum Command {
     Goal(attach::goal_cmd::GoalArgs),
     /// Attach to a simulated cell: push the arm with a wrench for a while.
     Push(attach::push_cmd::PushArgs),
+    /// Attach to a running cell: tare the wrench pipeline (the arm free of contact).
+    Tare(attach::operator_cmd::OperatorArgs),
+    /// Attach to a running cell: change the tool on the wrist sensor (mass, centre of mass).
+    Tool(attach::operator_cmd::ToolArgs),
+    /// Attach to a running cell: hold it until `cellctl resume`.
+    Hold(attach::operator_cmd::OperatorArgs),
+    /// Attach to a running cell: release an operator's hold.
+    Resume(attach::operator_cmd::OperatorArgs),
+    /// Attach to a running cell: clear a latched stop (it runs once no limit is crossed).
+    Reset(attach::operator_cmd::OperatorArgs),
     /// Attach to a running cell: record topics into an MCAP file (Foxglove, Python's mcap).
     Record(attach::record_cmd::RecordArgs),
     /// Plot a recording of `cellctl record` (poses, wrench, joints against time) to PNG.
@@ -126,6 +136,19 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Status(args) => attach::status_cmd::run(&args),
         Command::Goal(args) => attach::goal_cmd::run(&args),
         Command::Push(args) => attach::push_cmd::run(&args),
+        Command::Tare(args) => {
+            attach::operator_cmd::run(attach::operator_cmd::Operator::Tare, &args)
+        }
+        Command::Tool(args) => attach::operator_cmd::run_tool(&args),
+        Command::Hold(args) => {
+            attach::operator_cmd::run(attach::operator_cmd::Operator::Hold, &args)
+        }
+        Command::Resume(args) => {
+            attach::operator_cmd::run(attach::operator_cmd::Operator::Resume, &args)
+        }
+        Command::Reset(args) => {
+            attach::operator_cmd::run(attach::operator_cmd::Operator::Reset, &args)
+        }
         Command::Record(args) => attach::record_cmd::run(&args),
         Command::Plot(args) => attach::plot_cmd::run(&args),
         Command::Bridge(args) => attach::bridge_cmd::run(&args),

@@ -322,4 +322,39 @@ fn the_tools_attach_to_a_lockstep_cell() {
         "{v}"
     );
     assert!(v["supervisor"]["cycles"].as_u64().unwrap() > 0, "{v}");
+
+    // an operator's hold, resume and reset, and a tool validated before it is sent
+    let status_of = |name: &str| -> (u32, u32) {
+        let out = cellctl(&["status", "--json", "--cell", name]);
+        let v: serde_json::Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();
+        (
+            v["state"].as_u64().unwrap_or(99) as u32,
+            v["cause"].as_u64().unwrap_or(0) as u32,
+        )
+    };
+    let out = cellctl(&["hold", "--cell", &name]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let t = Instant::now();
+    while status_of(&name) != (CellStatus::HOLDING, 800) {
+        assert!(t.elapsed() < Duration::from_secs(10), "no operator hold");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = cellctl(&["resume", "--cell", &name]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let t = Instant::now();
+    while status_of(&name).0 != CellStatus::RUNNING {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "not running after resume"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = cellctl(&["reset", "--cell", &name]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let out = cellctl(&["tare", "--cell", &name]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    assert!(text(&out.stdout).contains("tare sent"), "{out:?}");
+    let out = cellctl(&["tool", "--mass", "50", "--com", "0,0,0.05", "--cell", &name]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(text(&out.stderr).contains("--mass 50"), "{out:?}");
 }

@@ -16,6 +16,7 @@ pub mod goal_cmd;
 pub mod hz_cmd;
 pub mod jsonschema;
 pub mod list_cmd;
+pub mod operator_cmd;
 pub mod plot_cmd;
 pub mod push_cmd;
 pub mod record_cmd;
