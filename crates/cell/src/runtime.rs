@@ -1028,7 +1028,16 @@ pub fn run_admittance(
     let driver = crate::link::open_netft_driver(config)?;
     let quit = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        let sensor = scope.spawn(|| crate::link::run_netft_driver(config, driver, &quit));
+        let sensor = scope.spawn(|| {
+            // the sensor's thread runs at the admittance's real-time priority (a starved
+            // driver loses records and lets the wrench go stale: the soak on a loaded machine
+            // showed both); the policy is per thread, so it is set here
+            prepare_rt(
+                &config.admittance.rt.loop_config(config.admittance.rate_hz),
+                "admittance: Net F/T thread",
+            )?;
+            crate::link::run_netft_driver(config, driver, &quit)
+        });
         let result = run_admittance_loop(config_path, config, stop);
         quit.store(true, Ordering::Relaxed);
         match sensor.join() {
