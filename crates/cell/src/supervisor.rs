@@ -9,8 +9,9 @@
 //! - **stop**: a hold that stays until an operator's reset ([`SupervisorCore::reset`]), even
 //!   when the cause has gone.
 //!
-//! The worst reaction of the cycle wins; among equals, the first cause found (the one that
-//! started it) is what the operator sees. No allocation per cycle.
+//! The worst reaction of the cycle wins; among equals, the first cause found is what the operator
+//! sees (an operator's own hold before the others); a stop keeps the cause that started it, a
+//! hold shows the cause that holds it now. No allocation per cycle.
 
 use serde::Deserialize;
 
@@ -496,7 +497,11 @@ impl SupervisorCore {
     /// Records a breach seen this cycle: the worst reaction wins, the first among equals.
     pub fn breach(&mut self, reason: HoldReason) {
         let r = self.reactions.of(&reason);
-        if self.cycle.is_none_or(|(worst, _)| r > worst) {
+        // an operator's hold, while it lasts, is what the operator sees among equal holds
+        if self
+            .cycle
+            .is_none_or(|(worst, _)| r > worst || (r == worst && reason == HoldReason::Operator))
+        {
             self.cycle = Some((r, reason));
         }
     }
@@ -716,9 +721,9 @@ impl SupervisorCore {
                 self.stopped.get_or_insert(r);
             }
             Some((Reaction::Hold, r)) => {
-                // a hold keeps its first cause while it lasts
-                let first = self.held.map_or(r, |(h, _)| h);
-                self.held = Some((first, t));
+                // a hold reports the cause of this cycle (the one that still holds it); after
+                // the last cause has gone, that one until the release
+                self.held = Some((r, t));
             }
             _ => {}
         }
@@ -973,6 +978,21 @@ mod tests {
         };
         assert_eq!(what, LimitKind::Force);
         assert_eq!(value, 120.0, "the first breach is kept");
+    }
+
+    #[test]
+    fn a_hold_shows_the_cause_that_holds_it_now_and_the_operator_first() {
+        let mut s = running();
+        s.check_fresh(Watched::Reference, 0.2, 0.05);
+        assert!(matches!(
+            s.verdict(0.0),
+            Verdict::Hold(HoldReason::Stale { .. })
+        ));
+        // the stale topic clears while the operator holds: the operator's hold is shown
+        s.operator_hold(true);
+        s.check_fresh(Watched::Reference, 0.2, 0.05);
+        assert_eq!(s.verdict(0.01), Verdict::Hold(HoldReason::Operator));
+        assert_eq!(s.verdict(0.02), Verdict::Hold(HoldReason::Operator));
     }
 
     #[test]

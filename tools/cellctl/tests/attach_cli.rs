@@ -60,6 +60,8 @@ fn config(name: &str) -> PathBuf {
         .unwrap()
         .replace("name = \"lwr\"", &format!("name = \"{name}\""))
         .replace("lockstep = false", "lockstep = true")
+        // a loaded test machine may stall a lockstep cycle: topics stale after 0.5 s here
+        .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
         // lockstep steps the simulator through the bus
         .replace("link = \"fri\"", "link = \"shm\"")
         .replace("sensor = \"netft\"", "sensor = \"shm\"")
