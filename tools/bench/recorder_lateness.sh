@@ -23,7 +23,7 @@ run() { # $1 = alone | recorded, $2 = round
   done
   local rec=""
   if [ "$1" = recorded ]; then
-    "$BIN/cellctl" record --cell "$name" -o "$OUT/$name.mcap" --for "$((SECONDS_PER_RUN + 5))s" \
+    ${RECORDER_WRAPPER:-} "$BIN/cellctl" record --cell "$name" -o "$OUT/$name.mcap" --for "$((SECONDS_PER_RUN + 5))s" \
       > "$OUT/$name.rec" 2>&1 &
     rec=$!
   fi

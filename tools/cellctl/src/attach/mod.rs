@@ -373,11 +373,11 @@ pub fn subscribe_any(cell: &Cell, name: &str) -> Result<Box<dyn Poll>, CliError>
 }
 
 /// Topics whose header sequence is not a per-publisher counter: the admittance stamps the
-/// reference and the wrench state with the servo cycle they answer (`crates/cell/src/runtime.rs`,
-/// for lockstep's ages in cycles), so it steps by the servo-to-admittance rate ratio and a gap
-/// there is not a lost sample. (`bus::Header::sequence` documents a counter; the cell does not
-/// keep to it on these two topics.)
-pub const CYCLE_STAMPED: [&str; 2] = ["reference", "wrench"];
+/// reference, the wrench state and its energy account with the servo cycle they answer
+/// (`crates/cell/src/runtime.rs`, for lockstep's ages in cycles), so it steps by the
+/// servo-to-admittance rate ratio and a gap there is not a lost sample. (`bus::Header::sequence`
+/// documents a counter; the cell does not keep to it on these three topics.)
+pub const CYCLE_STAMPED: [&str; 3] = ["reference", "wrench", "admittance/energy"];
 
 /// True iff topic `name`'s sequence gaps count lost samples (not [`CYCLE_STAMPED`]).
 #[must_use]
