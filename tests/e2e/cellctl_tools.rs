@@ -318,9 +318,10 @@ fn record_then_read_back_and_plot() {
         );
         let written: u64 = meta[&format!("{}.written", t.name)].parse().unwrap();
         let gaps: u64 = meta[&format!("{}.sequence_gaps", t.name)].parse().unwrap();
-        // the reference and the wrench state carry the servo cycle they answer as their
-        // sequence: their gaps are not losses, and the recorder does not count them as such
-        let stamped = ["reference", "wrench"].contains(&t.name);
+        // the reference, the wrench state and the energy account carry the servo cycle they
+        // answer as their sequence: their gaps are not losses, and the recorder does not count
+        // them as such
+        let stamped = ["reference", "wrench", "admittance/energy"].contains(&t.name);
         let lost_text = &meta[&format!("{}.lost", t.name)];
         let lost: u64 = if stamped {
             assert!(lost_text.starts_with("unknown"), "{}: {lost_text}", t.name);
