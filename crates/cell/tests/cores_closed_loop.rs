@@ -7,27 +7,12 @@ use cell::servo::{InnerLoop, ServoCore, ServoInput, ServoMode};
 use cell::sim_robot::SimRobot;
 use dq::{PureDualQuat, UnitDualQuat, Vec3};
 use model::kinematics::forward_kinematics;
-use model::{ChainData, Robot, SerialChain};
+use model::{ChainData, SerialChain};
 use sim::{Environment, FtSensorParams};
 use wrench::{RawSample, ToolParams, WrenchConfig, WrenchParams, WrenchPipeline};
 
-struct Src;
-impl model::DescriptionSource for Src {
-    fn read(&mut self, path: &str) -> Result<String, String> {
-        std::fs::read_to_string(path).map_err(|e| e.to_string())
-    }
-}
-
-fn lwr() -> SerialChain {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../config/robots/lwr4plus.toml"
-    );
-    match model::description::load(&mut Src, path).unwrap().robot {
-        Robot::Serial(c) => c,
-        Robot::BimanualMobile(_) => panic!(),
-    }
-}
+mod common;
+use common::lwr;
 
 const Q0: [f64; 7] = [
     0.0,

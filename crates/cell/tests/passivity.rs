@@ -5,26 +5,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use cell::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
-use model::{Robot, SerialChain};
 use wrench::{RawSample, WrenchConfig, WrenchParams, WrenchPipeline};
 
-struct Src;
-impl model::DescriptionSource for Src {
-    fn read(&mut self, path: &str) -> Result<String, String> {
-        std::fs::read_to_string(path).map_err(|e| e.to_string())
-    }
-}
-
-fn lwr() -> SerialChain {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../config/robots/lwr4plus.toml"
-    );
-    match model::description::load(&mut Src, path).unwrap().robot {
-        Robot::Serial(c) => c,
-        Robot::BimanualMobile(_) => panic!(),
-    }
-}
+mod common;
+use common::lwr;
 
 const Q0: [f64; 7] = [
     0.0,

@@ -5,26 +5,11 @@
 
 use cell::servo::{HoldCause, InnerLoop, ServoCore, ServoInput, ServoMode};
 use control::admittance::PoseTrajectory;
+use model::ChainData;
 use model::kinematics::forward_kinematics;
-use model::{ChainData, Robot, SerialChain};
 
-struct Src;
-impl model::DescriptionSource for Src {
-    fn read(&mut self, path: &str) -> Result<String, String> {
-        std::fs::read_to_string(path).map_err(|e| e.to_string())
-    }
-}
-
-fn lwr() -> SerialChain {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../config/robots/lwr4plus.toml"
-    );
-    match model::description::load(&mut Src, path).unwrap().robot {
-        Robot::Serial(c) => c,
-        Robot::BimanualMobile(_) => panic!(),
-    }
-}
+mod common;
+use common::lwr;
 
 const Q0: [f64; 7] = [0.0, 0.5, 1.2, -1.4, 0.0, 0.6, 0.0];
 const SPEED: f64 = 0.2;
