@@ -78,6 +78,16 @@ impl GoalLimits {
     }
 }
 
+/// `to`, or `-to` (the same pose) when that is nearer `from`: the representative on the side
+/// of `from`, so that a move along `log(from^* to)` takes the short way.
+fn short_way(from: &UnitDualQuat, to: UnitDualQuat) -> UnitDualQuat {
+    if (from.vec8() - to.vec8()).norm() > (from.vec8() + to.vec8()).norm() {
+        UnitDualQuat::new_unchecked(to.dual_quat().scale(-1.0))
+    } else {
+        to
+    }
+}
+
 /// The minimum-jerk timing's peak of `ds/dt` is `1.875 / T`.
 const MIN_JERK_PEAK: f64 = 1.875;
 
@@ -205,13 +215,7 @@ impl GoalTrajectory {
         // a move starts from the desired pose now, at rest (the minimum-jerk timing starts at
         // rest; clients send targets when the goal is at rest, or trajectory samples)
         let now = self.sample();
-        // the same pose as -to: keep the representative on the side of `now` so the move takes
-        // the short way
-        let to = if (now.x.vec8() - to.vec8()).norm() > (now.x.vec8() + to.vec8()).norm() {
-            UnitDualQuat::new_unchecked(to.dual_quat().scale(-1.0))
-        } else {
-            to
-        };
+        let to = short_way(&now.x, to);
         self.kind = Kind::Move {
             from: now.x,
             to,
@@ -238,6 +242,8 @@ impl GoalTrajectory {
         }
         limits.check_inside(&to)?;
         let from = self.sample().x;
+        // the path move_to takes: the short way
+        let to = short_way(&from, to);
         let y = (from.inverse() * to).log();
         // the path's largest |dp/ds| (m) and rotation rate (rad), by central differences
         let n = 64;

@@ -80,31 +80,46 @@ fn config(name: &str) -> PathBuf {
     path
 }
 
-struct Processes(Vec<Child>, String);
+/// The cell's processes, its name and the processes' logs.
+struct Processes(Vec<Child>, String, Vec<PathBuf>);
 
 impl Processes {
     fn start(config: &PathBuf, name: &str) -> Processes {
         let exe = dqcell();
         let _ = Cell::remove_stale(name);
         let mut v = Vec::new();
+        let mut logs = Vec::new();
         for role in ["supervisor", "sim", "servo", "admittance"] {
+            // each process's log beside the configuration, shown when the test fails
+            let log = config.with_file_name(format!("{role}.log"));
             v.push(
                 Command::new(&exe)
                     .args([role, "--config"])
                     .arg(config)
                     .stdin(Stdio::null())
                     .stdout(Stdio::null())
-                    .stderr(Stdio::null())
+                    .stderr(std::fs::File::create(&log).unwrap())
                     .spawn()
                     .unwrap(),
             );
+            logs.push(log);
         }
-        Processes(v, name.to_string())
+        Processes(v, name.to_string(), logs)
     }
 }
 
 impl Drop for Processes {
     fn drop(&mut self) {
+        if std::thread::panicking() {
+            for log in &self.2 {
+                let all = std::fs::read_to_string(log).unwrap_or_default();
+                let lines: Vec<&str> = all.lines().collect();
+                eprintln!("--- the last lines of {}:", log.display());
+                for l in &lines[lines.len().saturating_sub(30)..] {
+                    eprintln!("{l}");
+                }
+            }
+        }
         for c in &mut self.0 {
             let _ = Command::new("kill")
                 .args(["-INT", &c.id().to_string()])
@@ -245,12 +260,37 @@ fn the_tools_attach_to_a_lockstep_cell() {
     std::thread::sleep(Duration::from_millis(300));
     refused += goals.for_each(|_| {}).unwrap();
     assert_eq!(refused, 0, "a refused goal arrived");
-    let mut got = Vec::new();
+    // a move too fast for the supervisor's speeds (0.55 m and 2.6 rad in 2 s from the start
+    // pose) is refused too, naming the shortest duration
     let out = cellctl_polling(
         &[
             "goal",
             "--pose",
             "0.3,0,0.7,3.14159,0,0",
+            "--duration",
+            "2",
+            "--config",
+            config_arg,
+            "--cell",
+            &name,
+        ],
+        || refused += goals.for_each(|_| {}).unwrap(),
+    );
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(
+        text(&out.stderr).contains("speed limits") && text(&out.stderr).contains("--duration"),
+        "{out:?}"
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    refused += goals.for_each(|_| {}).unwrap();
+    assert_eq!(refused, 0, "a refused goal arrived");
+    // 2 cm from the start pose (p = (-0.171, -0.454, 0.623) m, the rotation kept): sent
+    let mut got = Vec::new();
+    let out = cellctl_polling(
+        &[
+            "goal",
+            "--pose",
+            "-0.17,-0.45,0.60,1.49405,-1.95917,1.35165",
             "--duration",
             "2",
             "--config",
@@ -326,28 +366,44 @@ fn the_tools_attach_to_a_lockstep_cell() {
     assert!(v["supervisor"]["cycles"].as_u64().unwrap() > 0, "{v}");
 
     // an operator's hold, resume and reset, and a tool validated before it is sent
-    let status_of = |name: &str| -> (u32, u32) {
+    // (state, cause) and the whole status, for the message when it is not what was waited for
+    let status_of = |name: &str| -> ((u32, u32), String) {
         let out = cellctl(&["status", "--json", "--cell", name]);
-        let v: serde_json::Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();
+        let s = text(&out.stdout);
+        let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap_or_default();
         (
-            v["state"].as_u64().unwrap_or(99) as u32,
-            v["cause"].as_u64().unwrap_or(0) as u32,
+            (
+                v["state"].as_u64().unwrap_or(99) as u32,
+                v["cause"].as_u64().unwrap_or(0) as u32,
+            ),
+            format!("{s}{}", text(&out.stderr)),
         )
     };
     let out = cellctl(&["hold", "--cell", &name]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     let t = Instant::now();
-    while status_of(&name) != (CellStatus::HOLDING, 800) {
-        assert!(t.elapsed() < Duration::from_secs(10), "no operator hold");
+    loop {
+        let (now, all) = status_of(&name);
+        if now == (CellStatus::HOLDING, 800) {
+            break;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "no operator hold: {all}"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     let out = cellctl(&["resume", "--cell", &name]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     let t = Instant::now();
-    while status_of(&name).0 != CellStatus::RUNNING {
+    loop {
+        let (now, all) = status_of(&name);
+        if now.0 == CellStatus::RUNNING {
+            break;
+        }
         assert!(
             t.elapsed() < Duration::from_secs(10),
-            "not running after resume"
+            "not running after resume: {all}"
         );
         std::thread::sleep(Duration::from_millis(50));
     }

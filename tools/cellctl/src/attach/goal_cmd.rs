@@ -3,7 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use bus::Goal;
+use bus::{CompliantReference, Goal};
+use cell::config::{CellConfig, SupervisorSection};
+use cell::goal::{GoalLimits, GoalTrajectory};
 use clap::Args;
 use dq::{DualQuat, UnitDualQuat, UnitQuat, Vec3, Vec8};
 use model::{DhConvention, Robot};
@@ -24,7 +26,10 @@ cellctl goal --dq 0,1,0,0,0,0,0.25,-0.3\n\n\
 Refused before anything is sent (exit 2): a value that is not a finite number, a rotation \
 vector of norm >= 2 pi, a duration <= 0, a pose that is not a unit dual quaternion (within \
 1e-6), a position outside the robot's reach sphere (from the robot description of --config; \
-1.2 m about the base if it cannot be read).\n\n\
+1.2 m about the base if it cannot be read) or outside the supervisor's workspace box \
+(supervisor.workspace of --config), and a move that the minimum-jerk timing would make faster \
+than the supervisor's end-effector speeds (supervisor.linear_speed, angular_speed) from the \
+cell's desired pose now: the message names the shortest --duration that keeps them.\n\n\
 Exit status: 0 sent, 1 output failed, 2 refused or bad input, 3 no such cell."
 )]
 pub struct GoalArgs {
@@ -49,7 +54,8 @@ pub struct GoalArgs {
         allow_hyphen_values = true
     )]
     duration: f64,
-    /// The cell's configuration, for the robot description (reach).
+    /// The cell's configuration: the robot description (reach), the supervisor's workspace box
+    /// and speeds.
     #[arg(long, value_name = "FILE", default_value = "config/cell.toml")]
     config: String,
     #[command(flatten)]
@@ -201,6 +207,77 @@ pub fn validate(
     })
 }
 
+/// The supervisor's limits a goal must keep, from `[supervisor]` of a configuration.
+#[must_use]
+pub fn goal_limits(s: &SupervisorSection) -> GoalLimits {
+    GoalLimits {
+        workspace: [
+            (s.workspace[0], s.workspace[1]),
+            (s.workspace[2], s.workspace[3]),
+            (s.workspace[4], s.workspace[5]),
+        ],
+        linear_speed: s.linear_speed,
+        angular_speed: s.angular_speed,
+    }
+}
+
+/// Checks the goal `x` against the supervisor's workspace box, and, when the cell's desired
+/// pose now `from` is known, the move's speed over `duration` s (the admittance's own shaping,
+/// [`GoalTrajectory::move_to_within`], would slow it down; here it is refused, naming the
+/// shortest duration). `source` names where the limits came from.
+///
+/// # Errors
+/// [`CliError::Input`] saying which limit and what would keep it.
+pub fn check_limits(
+    x: &[f64; 8],
+    from: Option<&[f64; 8]>,
+    duration: f64,
+    limits: &GoalLimits,
+    source: &str,
+) -> Result<(), CliError> {
+    let target = DualQuat::from_vec8(&Vec8::from_column_slice(x));
+    let p = UnitDualQuat::new_unchecked(target).translation();
+    for (axis, &(lo, hi)) in limits.workspace.iter().enumerate() {
+        if !(p[axis] >= lo && p[axis] <= hi) {
+            return Err(input(format!(
+                "goal refused: {} = {:.3} m is outside the workspace box [{lo}, {hi}] m ({source})",
+                ["x", "y", "z"][axis],
+                p[axis]
+            )));
+        }
+    }
+    let Some(from) = from else {
+        return Ok(());
+    };
+    let from = DualQuat::from_vec8(&Vec8::from_column_slice(from));
+    let Ok(from) = UnitDualQuat::try_new(from, 1e-6) else {
+        // not a pose to start from: the admittance checks the move again
+        return Ok(());
+    };
+    let mut trajectory = GoalTrajectory::hold(from);
+    let needed = trajectory
+        .move_to_within(&target, duration, limits)
+        .map_err(|e| input(format!("{e} ({source})")))?;
+    if needed > duration {
+        let to = UnitDualQuat::new_unchecked(target);
+        let distance = (to.translation() - from.translation()).norm();
+        let y = (from.inverse() * to).log();
+        let angle = 2.0 * y.primary.norm();
+        return Err(input(format!(
+            "goal refused: over {duration} s the move from the desired pose now ({distance:.3} m, \
+             {angle:.3} rad) would pass the end-effector's speed limits ({} m/s, {} rad/s; \
+             {source}); give --duration {:.1} or more",
+            limits.linear_speed,
+            limits.angular_speed,
+            (needed * 10.0).ceil() / 10.0
+        )));
+    }
+    Ok(())
+}
+
+/// How long `cellctl goal` waits for the cell's reference (its desired pose now).
+pub const REFERENCE_WAIT: Duration = Duration::from_millis(500);
+
 /// How long a one-shot publisher stays after its message, so that the subscribers have taken
 /// it before its shared memory goes.
 pub const LINGER: Duration = Duration::from_millis(250);
@@ -230,7 +307,47 @@ pub fn run(args: &GoalArgs) -> Result<(), CliError> {
         args.duration,
         &reach,
     )?;
+    let (limits, source) = match CellConfig::load(&args.config) {
+        Ok(c) => (
+            goal_limits(&c.supervisor),
+            format!("[supervisor] of {}", args.config),
+        ),
+        Err(e) => {
+            eprintln!(
+                "cellctl: {e}; checking the goal against the supervisor's default limits \
+                 (docs/safety.md)"
+            );
+            (
+                goal_limits(&SupervisorSection::default()),
+                "the supervisor's defaults".to_string(),
+            )
+        }
+    };
+    // the box first: it needs no cell
+    check_limits(&goal.x, None, goal.duration_s, &limits, &source)?;
     let (cell, _) = attach(&args.cell.cell)?;
+    // the desired pose now: the move starts there
+    let from = {
+        let mut references = cell
+            .subscriber::<CompliantReference>()
+            .map_err(port_error)?;
+        let until = std::time::Instant::now() + REFERENCE_WAIT;
+        loop {
+            match references.latest() {
+                Ok(Some(r)) if r.header.valid == 1 => break Some(r.goal),
+                _ if std::time::Instant::now() >= until => break None,
+                _ => std::thread::sleep(Duration::from_millis(5)),
+            }
+        }
+    };
+    if from.is_none() {
+        eprintln!(
+            "cellctl: cell \"{}\" publishes no reference yet: the move's speed is not checked \
+             here (the admittance slows it to the limits)",
+            cell.name()
+        );
+    }
+    check_limits(&goal.x, from.as_ref(), goal.duration_s, &limits, &source)?;
     let mut publisher = cell.publisher::<Goal>().map_err(port_error)?;
     let sequence = publisher
         .publish_stamped(&mut goal, true)
@@ -290,5 +407,38 @@ mod tests {
         assert!(validate(None, Some("1,0,0,0.1,0,0.2,0,0.3"), 1.0, &r).is_err());
         assert!(validate(None, Some("2,0,0,0,0,0,0,0"), 1.0, &r).is_err());
         assert!(validate(None, None, 1.0, &r).is_err());
+    }
+
+    fn vec8_of(x: &UnitDualQuat) -> [f64; 8] {
+        let v = x.vec8();
+        core::array::from_fn(|k| v[k])
+    }
+
+    #[test]
+    fn goals_keep_the_workspace_box_and_the_speeds_of_the_shipped_supervisor() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+        let limits = goal_limits(&CellConfig::load(path).unwrap().supervisor);
+        let at = |p: [f64; 3]| {
+            let r = UnitQuat::exp(&Vec3::new(3.0, 0.0, 0.0).scale(0.5));
+            UnitDualQuat::from_rotation_translation(&r, &Vec3::new(p[0], p[1], p[2]))
+        };
+        let from = vec8_of(&at([0.3, 0.0, 0.6]));
+        // inside the box, slow enough: sent
+        let near = vec8_of(&at([0.3, 0.1, 0.6]));
+        assert!(check_limits(&near, Some(&from), 2.0, &limits, "test").is_ok());
+        // below the box's floor (z >= -0.5 by default): refused, naming z and the box
+        let e = check_limits(&vec8_of(&at([0.3, 0.0, -0.6])), None, 5.0, &limits, "test")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("z = -0.600") && e.contains("[-0.5, 1.5]"), "{e}");
+        // 0.5 m in 1 s: minimum jerk peaks at 0.94 m/s > 0.25 m/s; the shortest is 3.75 s
+        let far = vec8_of(&at([0.3, 0.5, 0.6]));
+        let e = check_limits(&far, Some(&from), 1.0, &limits, "test")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--duration 3.8 or more"), "{e}");
+        assert!(check_limits(&far, Some(&from), 3.8, &limits, "test").is_ok());
+        // without the desired pose now only the box is checked
+        assert!(check_limits(&far, None, 1.0, &limits, "test").is_ok());
     }
 }
