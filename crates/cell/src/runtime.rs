@@ -44,6 +44,13 @@ pub const LOCKSTEP_TIMEOUT: Duration = Duration::from_millis(50);
 pub const FRI_RECEIVE_TIMEOUT: Duration = Duration::from_millis(20);
 /// How long a starting simulator looks for the cell's last robot state to resume from.
 pub const RESUME_WAIT: Duration = Duration::from_millis(300);
+/// With this variable set to a file name, the servo's periodic loop keeps every wake (deadline,
+/// lateness, skipped deadlines; [`rt::WakeTrace`]) and writes them there when it stops: the
+/// recorder benchmark compares parts of one run with it. Not for production: it holds
+/// [`SERVO_TRACE_S`] of wakes in memory (16 bytes each).
+pub const SERVO_TRACE_ENV: &str = "DQCELL_SERVO_TRACE";
+/// The longest trace kept (s at the servo's rate): 30 minutes, 29 MB at 1 kHz.
+pub const SERVO_TRACE_S: f64 = 1800.0;
 /// How often a process sends its heartbeat (wall time).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(10);
 
@@ -756,6 +763,18 @@ pub fn run_servo(
         prepare_rt(&config.servo.rt.loop_config(config.servo.rate_hz), "servo")?;
         Some(tri!(rt::PeriodicLoop::new(period_ns), "servo"))
     };
+    // every wake of the periodic loop, for a benchmark (docs/performance.md)
+    let mut trace = match (&lp, std::env::var_os(SERVO_TRACE_ENV)) {
+        (Some(_), Some(path)) => {
+            let capacity = (config.servo.rate_hz * SERVO_TRACE_S) as usize;
+            tracing::info!(
+                "servo: tracing up to {capacity} wakes into {} ({SERVO_TRACE_ENV})",
+                path.to_string_lossy()
+            );
+            Some((path, rt::WakeTrace::with_capacity(capacity)))
+        }
+        _ => None,
+    };
     let measurement_event = if lockstep {
         Some(tri!(cell.listener("measurement"), "servo"))
     } else {
@@ -823,7 +842,10 @@ pub fn run_servo(
             }
             Some(jm)
         } else if let Some(lp) = &mut lp {
-            lp.wait();
+            let wake = lp.wait();
+            if let Some((_, t)) = &mut trace {
+                t.record(&wake);
+            }
             match measurements.latest() {
                 Ok(Some(m)) => Some(m),
                 _ => None,
@@ -1010,6 +1032,20 @@ pub fn run_servo(
             st.foreign,
             st.drops
         );
+    }
+    if let Some((path, t)) = &trace {
+        match std::fs::File::create(path).and_then(|f| t.write_to(std::io::BufWriter::new(f))) {
+            Ok(()) => tracing::info!(
+                "servo: {} wakes written to {} ({} beyond the trace's capacity)",
+                t.wakes().len(),
+                path.to_string_lossy(),
+                t.dropped()
+            ),
+            Err(e) => tracing::warn!(
+                "servo: cannot write the wake trace {}: {e}",
+                path.to_string_lossy()
+            ),
+        }
     }
     beat.send(Heartbeat::STOPPING, CycleStats::default(), true);
     Ok(())

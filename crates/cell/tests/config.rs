@@ -196,3 +196,30 @@ fn the_shipped_hardware_configuration_is_the_same_cell_on_the_real_robot() {
     let wrench = CellConfig::resolve(path, &hw.admittance.wrench);
     assert!(std::path::Path::new(&wrench).exists(), "{wrench}");
 }
+
+#[test]
+fn cell_latency_refuses_bad_input_with_exit_2_before_starting_a_cell() {
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+    for (args, says) in [
+        (vec!["--samples", "many"], "--samples many"),
+        (vec!["--samples", "0"], "--samples 0"),
+        (vec!["--bogus"], "--bogus"),
+        (vec!["--config"], "--config: a value is missing"),
+        (
+            vec!["--config", "/nonexistent/cell.toml"],
+            "/nonexistent/cell.toml",
+        ),
+        (
+            vec!["--config", config, "--log", "servo=loud"],
+            "servo=loud",
+        ),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_cell_latency"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}

@@ -15,6 +15,8 @@
 //!   with the counts of cycles, overruns and missed cycles; [`CycleStatistics::snapshot`] gives
 //!   the plain [`CycleStatsSnapshot`] the processes publish (the bus's `CycleStats` fields).
 //!   Nothing is logged per cycle.
+//! - [`WakeTrace`] keeps every wake (deadline, lateness) in memory reserved up front, for a
+//!   benchmark that compares parts of one run (`DQCELL_SERVO_TRACE`, docs/performance.md).
 //!
 //! ```no_run
 //! use core::ops::ControlFlow;
@@ -48,6 +50,7 @@ mod setup;
 mod stats;
 #[allow(unsafe_code)]
 mod sys;
+mod trace;
 
 pub use cpu::CpuMask;
 pub use periodic::{Deadlines, Mode, PeriodicLoop, PeriodicLoopNewError, Wake};
@@ -56,3 +59,4 @@ pub use setup::{
     MIN_PERIOD_NS, RtSetupError, Scheduling, Strictness, allowed_cpus, current_scheduling, prepare,
 };
 pub use stats::{CycleStatistics, CycleStatsSnapshot, Histogram, Percentiles};
+pub use trace::{TracedWake, WakeTrace};

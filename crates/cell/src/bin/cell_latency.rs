@@ -13,6 +13,9 @@
 //! Usage: `cell_latency [--config config/cell.toml] [--samples 100000] [--log FILTER]`
 //! (samples of `ft/raw`; the cell runs for about that many milliseconds; the log filter as
 //! `dqcell --log`, passed on to the cell's processes).
+//!
+//! Exit status: 0 measured, 1 the cell or the measurement failed, 2 bad input (an unknown
+//! argument, a count that is not one, a configuration or log filter that is refused).
 
 use std::collections::HashMap;
 use std::net::UdpSocket;
@@ -70,7 +73,26 @@ fn udp_reference(stop: Arc<AtomicBool>) -> std::io::Result<Vec<u64>> {
 }
 
 fn main() -> std::process::ExitCode {
-    match run() {
+    let (config_path, samples, log) = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            eprintln!("usage: cell_latency [--config FILE] [--samples N] [--log FILTER]");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    let config = match CellConfig::load(&config_path) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
+    if let Err(e) = cell::logging::init(log.as_deref(), config.cell.log.as_deref()) {
+        eprintln!("error: {e}");
+        return std::process::ExitCode::from(2);
+    }
+    match run(&config_path, config, samples, log) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             cell::logging::report_failure(&e);
@@ -79,22 +101,42 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-fn run() -> Result<(), String> {
+/// `(--config, --samples, --log)`; an unknown argument, a missing value or a count that is
+/// not one is refused.
+fn parse_args() -> Result<(String, usize, Option<String>), String> {
+    let mut config = "config/cell.toml".to_string();
+    let mut samples = 100_000usize;
+    let mut log = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || {
+            args.next()
+                .ok_or_else(|| format!("{a}: a value is missing"))
+        };
+        match a.as_str() {
+            "--config" => config = value()?,
+            "--samples" => {
+                let s = value()?;
+                samples = s
+                    .parse()
+                    .ok()
+                    .filter(|&n| n > 0)
+                    .ok_or_else(|| format!("--samples {s}: not a count > 0"))?;
+            }
+            "--log" => log = Some(value()?),
+            _ => return Err(format!("{a}: not an argument of cell_latency")),
+        }
+    }
+    Ok((config, samples, log))
+}
+
+fn run(
+    config_path: &str,
+    mut config: CellConfig,
+    samples: usize,
+    log: Option<String>,
+) -> Result<(), String> {
     bus::iceoryx2::prelude::set_log_level_from_env_or(bus::iceoryx2::prelude::LogLevel::Error);
-    let args: Vec<String> = std::env::args().collect();
-    let arg = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1).cloned())
-    };
-    let config_path = arg("--config").unwrap_or_else(|| "config/cell.toml".into());
-    let samples: usize = arg("--samples")
-        .map(|s| s.parse().map_err(|_| format!("--samples {s}: not a count")))
-        .transpose()?
-        .unwrap_or(100_000);
-    let log = arg("--log");
-    let mut config = CellConfig::load(&config_path).map_err(|e| e.to_string())?;
-    cell::logging::init(log.as_deref(), config.cell.log.as_deref()).map_err(|e| e.to_string())?;
     config.cell.lockstep = false;
     let name = format!("latency-{}", std::process::id());
     config.cell.name = name.clone();
@@ -107,7 +149,7 @@ fn run() -> Result<(), String> {
     if let Some(filter) = log {
         extra.extend(["--log".to_string(), filter]);
     }
-    let mut children = Children::start(&config_path, &name, config.cell.simulated, &extra)
+    let mut children = Children::start(config_path, &name, config.cell.simulated, &extra)
         .map_err(|e| e.to_string())?;
     let cell = Cell::open(&name, Process::Client).map_err(|e| e.to_string())?;
     let mut ft = cell.subscriber::<FtSample>().map_err(|e| e.to_string())?;
