@@ -15,7 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 SECONDS_PER_RUN=${1:-20}
 ROUNDS=${2:-2}
-cargo build --release -q -p cell --bin dqcell -p cellctl
+cargo build --release -q -p cell -p cellctl --bin dqcell --bin cellctl
 BIN=${CARGO_TARGET_DIR:-target}/release
 OUT=$(mktemp -d)
 CONFIG=config/cell.toml

@@ -74,8 +74,9 @@ def main():
         sys.exit("--pairs must be >= 2 and --block longer than --skip")
 
     target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "cell", "--bin", "dqcell",
-                    "-p", "cellctl"], cwd=ROOT, check=True)
+    # (`--bin` selects binaries across the packages given: both are named)
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "cell", "-p", "cellctl",
+                    "--bin", "dqcell", "--bin", "cellctl"], cwd=ROOT, check=True)
     dqcell, cellctl = target / "release/dqcell", target / "release/cellctl"
     out = Path(tempfile.mkdtemp(prefix="recorder-toggle-"))
     config, client_cpus = ROOT / "config/cell.toml", None

@@ -25,7 +25,8 @@ use crate::error::{
 };
 use crate::messages::Process;
 use crate::topic::{
-    EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, SERVICE_PREFIX, Topic, format_hash, parse_hash,
+    CLIENT_BUFFER, EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, SERVICE_PREFIX, Topic, format_hash,
+    parse_hash,
 };
 
 /// Longest cell name.
@@ -311,19 +312,30 @@ impl Cell {
     pub fn subscriber<T: Topic>(&self) -> Result<Subscriber<T>, PortError> {
         let service = self.service_name::<T>();
         let factory = self.open_pubsub::<T>(&service)?;
-        let port = factory.subscriber_builder().create().map_err(|e| {
-            use iceoryx2::port::subscriber::SubscriberCreateError as E;
-            match e {
-                E::ExceedsMaxSupportedSubscribers => PortError::TooManySubscribers {
-                    service: service.clone(),
-                    max: T::SETTINGS.max_subscribers,
-                },
-                _ => PortError::Internal {
-                    service: service.clone(),
-                    detail: e.to_string(),
-                },
-            }
-        })?;
+        let s = T::SETTINGS;
+        // a client's queue is deeper: it polls rarely (the cell's processes keep their own)
+        let buffer = if self.process == Process::Client {
+            s.buffer.max(CLIENT_BUFFER)
+        } else {
+            s.buffer
+        };
+        let port = factory
+            .subscriber_builder()
+            .buffer_size(buffer)
+            .create()
+            .map_err(|e| {
+                use iceoryx2::port::subscriber::SubscriberCreateError as E;
+                match e {
+                    E::ExceedsMaxSupportedSubscribers => PortError::TooManySubscribers {
+                        service: service.clone(),
+                        max: T::SETTINGS.max_subscribers,
+                    },
+                    _ => PortError::Internal {
+                        service: service.clone(),
+                        detail: e.to_string(),
+                    },
+                }
+            })?;
         Ok(Subscriber {
             port,
             service,
@@ -349,7 +361,7 @@ impl Cell {
             .service_builder(&name)
             .publish_subscribe::<T>()
             .history_size(s.history)
-            .subscriber_max_buffer_size(s.buffer)
+            .subscriber_max_buffer_size(s.buffer.max(CLIENT_BUFFER))
             .subscriber_max_borrowed_samples(MAX_BORROWED)
             .max_publishers(s.max_publishers)
             .max_subscribers(s.max_subscribers)

@@ -52,8 +52,9 @@ pub use messages::{
     Process, RobotState, STATUS_TEXT_LEN, SimFault, SimPush, SupervisorCommand, WrenchState,
 };
 pub use topic::{
-    EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS, PROTOCOL_VERSION, SERVICE_PREFIX,
-    TOPICS, Topic, TopicInfo, TopicSettings, format_hash, layout_hash, parse_hash,
+    CLIENT_BUFFER, CLIENT_POLL_MS, EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS,
+    PROTOCOL_VERSION, SERVICE_PREFIX, TOPICS, Topic, TopicInfo, TopicSettings, format_hash,
+    layout_hash, parse_hash,
 };
 
 /// The iceoryx2 crate this one is built on, for what it does not wrap.

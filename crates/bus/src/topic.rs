@@ -35,6 +35,16 @@ pub struct TopicSettings {
     pub max_subscribers: usize,
 }
 
+/// Samples a client tool's subscriber ([`crate::Process::Client`]) holds per publisher, on
+/// every topic whose own `buffer` is smaller: 64 ms of a 1 kHz topic, so a client polling
+/// every [`CLIENT_POLL_MS`] ms loses nothing at low load and wakes a few hundred times a second,
+/// not thousands (each wake of a client is work for the machine the servo shares). The cell's
+/// own processes keep their topic's `buffer`.
+pub const CLIENT_BUFFER: usize = 64;
+
+/// How often a client tool is meant to poll (ms): a sixteenth of [`CLIENT_BUFFER`] at 1 kHz.
+pub const CLIENT_POLL_MS: u64 = 4;
+
 /// Subscribers every topic admits: the cell's own processes plus client tools attaching.
 pub const MAX_SUBSCRIBERS: usize = 16;
 

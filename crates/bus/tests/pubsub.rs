@@ -449,3 +449,31 @@ fn ports_outlive_their_cell_and_services_go_with_the_last_port() -> TestResult {
     assert!(!exists, "the service is removed with its last port");
     Ok(())
 }
+
+#[test]
+fn a_client_tool_keeps_a_deeper_queue_than_the_cells_processes() -> TestResult {
+    let name = unique_cell("clientq");
+    let servo = Cell::open(&name, Process::Servo)?;
+    let admittance = Cell::open(&name, Process::Admittance)?;
+    let client = Cell::open(&name, Process::Client)?;
+    let mut own = admittance.subscriber::<RobotState>()?;
+    let mut tool = client.subscriber::<RobotState>()?;
+    let mut publisher = servo.publisher::<RobotState>()?;
+    let buffer = RobotState::SETTINGS.buffer as u64;
+    assert!(buffer < bus::CLIENT_BUFFER as u64);
+    let sent = bus::CLIENT_BUFFER as u64 + 3;
+    let mut state = RobotState::default();
+    for _ in 0..sent {
+        publisher.publish_stamped(&mut state, true)?;
+    }
+    let (mut seen_own, mut seen_tool) = (Vec::new(), Vec::new());
+    own.for_each(|s| seen_own.push(s.header.sequence))?;
+    tool.for_each(|s| seen_tool.push(s.header.sequence))?;
+    // the process keeps its topic's buffer of the newest, the tool CLIENT_BUFFER of them
+    assert_eq!(seen_own, ((sent - buffer + 1)..=sent).collect::<Vec<_>>());
+    assert_eq!(
+        seen_tool,
+        ((sent - bus::CLIENT_BUFFER as u64 + 1)..=sent).collect::<Vec<_>>()
+    );
+    Ok(())
+}

@@ -386,6 +386,20 @@ fn default_heartbeat_deadline() -> f64 {
     0.1
 }
 
+impl SupervisorSection {
+    /// What a goal may ask for under these limits: the workspace box and the end-effector
+    /// speeds (the admittance shapes goals by them, `cellctl goal` refuses by them).
+    #[must_use]
+    pub fn goal_limits(&self) -> crate::goal::GoalLimits {
+        let w = &self.workspace;
+        crate::goal::GoalLimits {
+            workspace: [(w[0], w[1]), (w[2], w[3]), (w[4], w[5])],
+            linear_speed: self.linear_speed,
+            angular_speed: self.angular_speed,
+        }
+    }
+}
+
 impl Default for SupervisorSection {
     fn default() -> Self {
         SupervisorSection {

@@ -1128,16 +1128,7 @@ fn run_admittance_loop(
     let mut wrenches = tri!(cell.publisher::<WrenchState>(), "admittance");
     let mut energies = tri!(cell.publisher::<AdmittanceEnergy>(), "admittance");
     let started_ns = bus::monotonic_ns();
-    let sup = &config.supervisor;
-    let goal_limits = crate::goal::GoalLimits {
-        workspace: [
-            (sup.workspace[0], sup.workspace[1]),
-            (sup.workspace[2], sup.workspace[3]),
-            (sup.workspace[4], sup.workspace[5]),
-        ],
-        linear_speed: sup.linear_speed,
-        angular_speed: sup.angular_speed,
-    };
+    let goal_limits = config.supervisor.goal_limits();
     let running_law = config.admittance.law.clone();
     let mut beat = Beat::new(&cell, Process::Admittance)?;
     let lockstep = config.cell.lockstep;

@@ -239,69 +239,48 @@ fn the_tools_attach_to_a_lockstep_cell() {
     let mut goals = client.subscriber::<Goal>().unwrap();
     let config_arg = repo().join("config/cell.toml");
     let config_arg = config_arg.to_str().unwrap();
-    let mut refused = 0;
-    let out = cellctl_polling(
-        &[
+    // `cellctl goal --pose P --duration S`, every goal that reaches the cell meanwhile
+    let mut goal = |pose: &str, duration: &str| {
+        let mut got = Vec::new();
+        let args = [
             "goal",
             "--pose",
-            "5,0,0,0,0,0",
+            pose,
+            "--duration",
+            duration,
             "--config",
             config_arg,
             "--cell",
             &name,
-        ],
-        || refused += goals.for_each(|_| {}).unwrap(),
-    );
+        ];
+        let out = cellctl_polling(&args, || {
+            goals.for_each(|g| got.push(*g)).unwrap();
+        });
+        if out.status.code() != Some(0) {
+            // a refused goal: nothing may arrive later either
+            std::thread::sleep(Duration::from_millis(300));
+            goals.for_each(|g| got.push(*g)).unwrap();
+        }
+        (out, got)
+    };
+    let (out, got) = goal("5,0,0,0,0,0", "5");
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     assert!(
         text(&out.stderr).contains("beyond the robot's reach"),
         "{out:?}"
     );
-    std::thread::sleep(Duration::from_millis(300));
-    refused += goals.for_each(|_| {}).unwrap();
-    assert_eq!(refused, 0, "a refused goal arrived");
+    assert!(got.is_empty(), "a refused goal arrived");
     // a move too fast for the supervisor's speeds (0.55 m and 2.6 rad in 2 s from the start
     // pose) is refused too, naming the shortest duration
-    let out = cellctl_polling(
-        &[
-            "goal",
-            "--pose",
-            "0.3,0,0.7,3.14159,0,0",
-            "--duration",
-            "2",
-            "--config",
-            config_arg,
-            "--cell",
-            &name,
-        ],
-        || refused += goals.for_each(|_| {}).unwrap(),
-    );
+    let (out, got) = goal("0.3,0,0.7,3.14159,0,0", "2");
     assert_eq!(out.status.code(), Some(2), "{out:?}");
     assert!(
         text(&out.stderr).contains("speed limits") && text(&out.stderr).contains("--duration"),
         "{out:?}"
     );
-    std::thread::sleep(Duration::from_millis(300));
-    refused += goals.for_each(|_| {}).unwrap();
-    assert_eq!(refused, 0, "a refused goal arrived");
+    assert!(got.is_empty(), "a refused goal arrived");
     // 2 cm from the start pose (p = (-0.171, -0.454, 0.623) m, the rotation kept): sent
-    let mut got = Vec::new();
-    let out = cellctl_polling(
-        &[
-            "goal",
-            "--pose",
-            "-0.17,-0.45,0.60,1.49405,-1.95917,1.35165",
-            "--duration",
-            "2",
-            "--config",
-            config_arg,
-            "--cell",
-            &name,
-        ],
-        || {
-            goals.for_each(|g| got.push(*g)).unwrap();
-        },
-    );
+    let (out, got) = goal("-0.17,-0.45,0.60,1.49405,-1.95917,1.35165", "2");
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     assert_eq!(got.len(), 1);
     assert_eq!(got[0].kind, Goal::KIND_TARGET);

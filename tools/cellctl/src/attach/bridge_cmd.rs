@@ -391,11 +391,9 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
         }
     };
     while !super::stopped() {
-        let mut any = false;
         for sub in &mut subs {
             pending.clear();
             sub.poll(&mut pending)?;
-            any |= !pending.is_empty();
             for m in &pending {
                 let any_msg = m.as_any();
                 if let Some(s) = any_msg.downcast_ref::<RobotState>() {
@@ -469,9 +467,8 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
             channels.json("/stats", &Value::Object(stats.clone()), ns);
             next_stats = Instant::now() + Duration::from_secs(1);
         }
-        if !any {
-            std::thread::sleep(POLL);
-        }
+        // every pass drains the queues; the next one comes a poll later, whatever this one found
+        std::thread::sleep(POLL);
     }
     drop(subs);
     server.stop().wait_blocking();

@@ -207,20 +207,6 @@ pub fn validate(
     })
 }
 
-/// The supervisor's limits a goal must keep, from `[supervisor]` of a configuration.
-#[must_use]
-pub fn goal_limits(s: &SupervisorSection) -> GoalLimits {
-    GoalLimits {
-        workspace: [
-            (s.workspace[0], s.workspace[1]),
-            (s.workspace[2], s.workspace[3]),
-            (s.workspace[4], s.workspace[5]),
-        ],
-        linear_speed: s.linear_speed,
-        angular_speed: s.angular_speed,
-    }
-}
-
 /// Checks the goal `x` against the supervisor's workspace box, and, when the cell's desired
 /// pose now `from` is known, the move's speed over `duration` s (the admittance's own shaping,
 /// [`GoalTrajectory::move_to_within`], would slow it down; here it is refused, naming the
@@ -309,7 +295,7 @@ pub fn run(args: &GoalArgs) -> Result<(), CliError> {
     )?;
     let (limits, source) = match CellConfig::load(&args.config) {
         Ok(c) => (
-            goal_limits(&c.supervisor),
+            c.supervisor.goal_limits(),
             format!("[supervisor] of {}", args.config),
         ),
         Err(e) => {
@@ -318,7 +304,7 @@ pub fn run(args: &GoalArgs) -> Result<(), CliError> {
                  (docs/safety.md)"
             );
             (
-                goal_limits(&SupervisorSection::default()),
+                SupervisorSection::default().goal_limits(),
                 "the supervisor's defaults".to_string(),
             )
         }
@@ -417,7 +403,7 @@ mod tests {
     #[test]
     fn goals_keep_the_workspace_box_and_the_speeds_of_the_shipped_supervisor() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
-        let limits = goal_limits(&CellConfig::load(path).unwrap().supervisor);
+        let limits = CellConfig::load(path).unwrap().supervisor.goal_limits();
         let at = |p: [f64; 3]| {
             let r = UnitQuat::exp(&Vec3::new(3.0, 0.0, 0.0).scale(0.5));
             UnitDualQuat::from_rotation_translation(&r, &Vec3::new(p[0], p[1], p[2]))

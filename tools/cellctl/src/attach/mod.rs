@@ -410,9 +410,12 @@ impl Gaps {
     }
 }
 
-/// The sleep between two polls of a subscriber when nothing was pending: short, so that a
-/// 1 kHz topic with a buffer of 4 to 8 samples loses none at low load.
-pub const POLL: Duration = Duration::from_micros(200);
+/// The sleep between two polls of the subscribers: a client's queues hold
+/// [`bus::CLIENT_BUFFER`] samples (64 ms of a 1 kHz topic), so polling every
+/// [`bus::CLIENT_POLL_MS`] ms loses none at low load while waking a few hundred times a second
+/// (a recorder that woke every 200 us, 3000 times a second, was measurable on the servo's
+/// lateness: docs/performance.md).
+pub const POLL: Duration = Duration::from_millis(bus::CLIENT_POLL_MS);
 
 #[cfg(test)]
 mod tests {

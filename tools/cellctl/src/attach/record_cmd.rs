@@ -380,14 +380,12 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     let mut pending: Vec<Box<dyn AnyMessage>> = Vec::new();
     let mut writer_gone = false;
     while !(super::stopped() || run_for.is_some_and(|d| start.elapsed() >= d) || writer_gone) {
-        let mut any = false;
         for (k, sub) in subs.iter_mut().enumerate() {
             pending.clear();
             sub.poll(&mut pending)?;
             if pending.is_empty() {
                 continue;
             }
-            any = true;
             let receive_ns = bus::monotonic_ns();
             let tally = &mut tallies[k];
             for msg in pending.drain(..) {
@@ -408,9 +406,8 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
             eprintln!("{}", progress_line(start.elapsed(), &tallies));
             next_progress += progress;
         }
-        if !any {
-            std::thread::sleep(POLL);
-        }
+        // every pass drains the queues; the next one comes a poll later, whatever this one found
+        std::thread::sleep(POLL);
     }
     drop(subs);
     let elapsed = start.elapsed();
