@@ -545,6 +545,7 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
     let mut states = client.subscriber::<RobotState>().unwrap();
     let mut by_time: HashMap<u64, [f64; 8]> = HashMap::new();
     let (mut tf_matched, mut state_matched, mut tf_frames, mut json_msgs) = (0, 0, 0, 0);
+    let mut seen_reference = false;
     let t = Instant::now();
     while (tf_matched < 5 || state_matched < 5) && t.elapsed() < Duration::from_secs(60) {
         states
@@ -583,9 +584,17 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
                     .iter()
                     .map(|f| f.child_frame_id.as_str())
                     .collect();
-                for n in ["x", "x_c", "x_d", "link0", "link7"] {
+                for n in ["x", "link0", "link7"] {
                     assert!(names.contains(&n), "{n} missing in {names:?}");
                 }
+                // x_c and x_d once the bridge has seen a reference (a state may come first),
+                // and from then on in every message
+                let with_reference = names.contains(&"x_c") && names.contains(&"x_d");
+                assert!(
+                    with_reference || !seen_reference,
+                    "x_c or x_d gone from {names:?}"
+                );
+                seen_reference |= with_reference;
                 tf_frames = names.len();
                 let x = tfs
                     .transforms
@@ -647,6 +656,7 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
          ({json_msgs} /state messages, {tf_frames} frames each)"
     );
     assert!(tf_matched >= 5, "{tf_matched} transforms matched");
+    assert!(seen_reference, "no transforms of x_c and x_d");
     assert!(state_matched >= 5, "{state_matched} states matched");
     // x, x_c, x_d and the 8 joint frames K_0 .. K_7 of the LWR4+
     assert_eq!(tf_frames, 11);

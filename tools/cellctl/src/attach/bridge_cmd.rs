@@ -346,7 +346,9 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
     super::install_stop_handler();
     let name = args.cell.cell.clone();
     let (cell, _) = attach(&name)?;
-    let topics = ["state", "reference", "wrench", "status", "heartbeat"];
+    // the reference before the state: each pass drains up to a queue of states (64), whose
+    // frames then carry the newest x_c and x_d, from the first pass on
+    let topics = ["reference", "state", "wrench", "status", "heartbeat"];
     let mut subs = Vec::with_capacity(topics.len());
     for t in topics {
         subs.push(super::subscribe_any(&cell, t)?);
