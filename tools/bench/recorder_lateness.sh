@@ -10,7 +10,9 @@
 # SERVO_CPU=N puts the servo on CPU N (`servo.rt.cpu`), the admittance on another
 # (`admittance.rt.cpu`), and the recorder and the stats readers on the CPUs but N (`taskset`):
 # the production layout, where a client reaches the servo only through shared memory, caches
-# and the kernel. RECORDER_WRAPPER is put before the recorder's command (e.g. "chrt --idle 0").
+# and the kernel. RECORDER_WRAPPER is put before the recorder's command (e.g. "chrt --idle 0");
+# KEEP_RECORDINGS=1 keeps the MCAP files (about 2.5 MB a second). Within one run, with less
+# noise: tools/bench/recorder_toggle.py.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 SECONDS_PER_RUN=${1:-20}

@@ -17,7 +17,8 @@ runs beside (`--cyclictest`, as docs/performance.md reports it: the machine's ow
 
     tools/bench/recorder_toggle.py [--pairs 30] [--block 10] [--servo-cpu 1] [--json FILE]
 
-Release builds are made first (`cargo build --release`), in CARGO_TARGET_DIR or target/.
+Release builds are made first (`cargo build --release`), in CARGO_TARGET_DIR or target/. Needs
+numpy, and taskset (util-linux) with --servo-cpu.
 """
 
 import argparse
@@ -148,8 +149,9 @@ def main():
             d, late, missed = line.split()
             wakes.append((int(d), int(late), int(missed)))
     skip_ns = int(args.skip * 1e9)
-    # per block, a histogram of its wakes' lateness in 1 us bins (the last bin: 20 ms or more)
-    nbins = 20001
+    # per block, a histogram of its wakes' lateness in 1 us bins (the last bin: 5 ms or more;
+    # the p99.9 here is 2 to 3 ms, the maximum is kept exactly)
+    nbins = 5001
     kinds, hist = [], np.zeros((len(blocks), nbins), dtype=np.int64)
     maxima = np.zeros(len(blocks))
     deadline = np.array([w[0] for w in wakes], dtype=np.int64)
