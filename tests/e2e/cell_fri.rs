@@ -13,54 +13,32 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::{Cell, CompliantReference, JointCommand, JointMeasurement, Process, RobotState, SimPush};
-use dq::{DualQuat, UnitDualQuat, Vec8};
-
-fn dqcell() -> PathBuf {
-    let me = std::env::current_exe().unwrap();
-    let dir = me.parent().unwrap().parent().unwrap();
-    let exe = dir.join("dqcell");
-    assert!(exe.exists(), "{} not built", exe.display());
-    exe
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// Four free loopback UDP ports (bound, read, released).
-fn free_ports() -> [u16; 4] {
-    let socks: Vec<UdpSocket> = (0..4)
-        .map(|_| UdpSocket::bind("127.0.0.1:0").unwrap())
-        .collect();
-    core::array::from_fn(|i| socks[i].local_addr().unwrap().port())
-}
+use e2e::{dqcell, free_ports, interrupt_and_wait, pose, repo, with_ports};
 
 /// The shipped configuration (FRI and RDT on loopback), under its own name and ports, with no
 /// sensor noise, deadband or filter, so that the static deflection is f / K.
 fn config(name: &str, ports: [u16; 4]) -> PathBuf {
     let cfg = repo().join("config");
-    let text = std::fs::read_to_string(cfg.join("cell.toml"))
-        .unwrap()
-        .replace("name = \"lwr\"", &format!("name = \"{name}\""))
-        // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
-        .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
-        .replace("127.0.0.1:49938", &format!("127.0.0.1:{}", ports[0]))
-        .replace("127.0.0.1:49939", &format!("127.0.0.1:{}", ports[1]))
-        .replace("127.0.0.1:49151", &format!("127.0.0.1:{}", ports[2]))
-        .replace("127.0.0.1:49152", &format!("127.0.0.1:{}", ports[3]))
-        .replace(
-            "robot = \"robots/lwr4plus.toml\"",
-            &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
-        )
-        .replace("tool_mass = 0.3", "tool_mass = 0.0")
-        .replace(
-            "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
-            "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-        )
-        .replace(
-            "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
-            "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-        );
+    let text = with_ports(
+        &std::fs::read_to_string(cfg.join("cell.toml")).unwrap(),
+        ports,
+    )
+    .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+    // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
+    .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
+    .replace(
+        "robot = \"robots/lwr4plus.toml\"",
+        &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
+    )
+    .replace("tool_mass = 0.3", "tool_mass = 0.0")
+    .replace(
+        "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
+        "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    )
+    .replace(
+        "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
+        "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    );
     assert!(text.contains("link = \"fri\"") && text.contains("sensor = \"netft\""));
     let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
         .unwrap()
@@ -107,19 +85,7 @@ impl Processes {
 
     /// Interrupts every process (as systemd or Ctrl-C does) and waits for them.
     fn stop(&mut self) {
-        for (_, c) in &mut self.0 {
-            if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
-                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-            }
-        }
-        for (_, c) in &mut self.0 {
-            let until = Instant::now() + Duration::from_secs(5);
-            while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        interrupt_and_wait(self.0.iter_mut().map(|(_, c)| c), Duration::from_secs(5));
         let _ = Cell::remove_stale(&self.1);
     }
 
@@ -132,10 +98,6 @@ impl Drop for Processes {
     fn drop(&mut self) {
         self.stop();
     }
-}
-
-fn pose(v: &[f64; 8]) -> UnitDualQuat {
-    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
 }
 
 /// The number before `what` in the servo's closing FRI line ("..., 12 foreign, ...").

@@ -5,7 +5,6 @@
 //! installed (`.ci/run` installs it: `cargo install iceoryx2-cli --version 0.10.0 --locked`).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use std::net::UdpSocket;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -27,33 +26,21 @@ fn iox2() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-fn dqcell() -> PathBuf {
-    let me = std::env::current_exe().unwrap();
-    me.parent().unwrap().parent().unwrap().join("dqcell")
-}
-
 fn config(name: &str) -> PathBuf {
-    let repo = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let cfg = repo.join("config");
-    let socks: Vec<UdpSocket> = (0..4)
-        .map(|_| UdpSocket::bind("127.0.0.1:0").unwrap())
-        .collect();
-    let port = |i: usize| socks[i].local_addr().unwrap().port();
-    let text = std::fs::read_to_string(cfg.join("cell.toml"))
-        .unwrap()
-        .replace("name = \"lwr\"", &format!("name = \"{name}\""))
-        .replace("127.0.0.1:49938", &format!("127.0.0.1:{}", port(0)))
-        .replace("127.0.0.1:49939", &format!("127.0.0.1:{}", port(1)))
-        .replace("127.0.0.1:49151", &format!("127.0.0.1:{}", port(2)))
-        .replace("127.0.0.1:49152", &format!("127.0.0.1:{}", port(3)))
-        .replace(
-            "robot = \"robots/",
-            &format!("robot = \"{}/", cfg.join("robots").display()),
-        )
-        .replace(
-            "wrench = \"wrench/",
-            &format!("wrench = \"{}/", cfg.join("wrench").display()),
-        );
+    let cfg = e2e::repo().join("config");
+    let text = e2e::with_ports(
+        &std::fs::read_to_string(cfg.join("cell.toml")).unwrap(),
+        e2e::free_ports(),
+    )
+    .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+    .replace(
+        "robot = \"robots/",
+        &format!("robot = \"{}/", cfg.join("robots").display()),
+    )
+    .replace(
+        "wrench = \"wrench/",
+        &format!("wrench = \"{}/", cfg.join("wrench").display()),
+    );
     let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("cell.toml");
@@ -65,19 +52,7 @@ struct Processes(Vec<Child>, String);
 
 impl Drop for Processes {
     fn drop(&mut self) {
-        for c in &mut self.0 {
-            if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
-                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-            }
-        }
-        for c in &mut self.0 {
-            let until = Instant::now() + Duration::from_secs(5);
-            while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        e2e::interrupt_and_wait(&mut self.0, Duration::from_secs(5));
         let _ = Cell::remove_stale(&self.1);
     }
 }
@@ -96,7 +71,7 @@ fn iox2_lists_every_service_of_the_cell_and_measures_the_servo_rate() {
     let mut p = Processes(Vec::new(), name.clone());
     for role in ["supervisor", "sim", "servo", "admittance"] {
         p.0.push(
-            Command::new(dqcell())
+            Command::new(e2e::dqcell())
                 .args([role, "--config"])
                 .arg(&cfg)
                 .stdin(Stdio::null())

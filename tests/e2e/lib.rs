@@ -26,6 +26,42 @@ pub fn repo() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// Four free loopback UDP ports (bound, read, released).
+pub fn free_ports() -> [u16; 4] {
+    let socks: Vec<std::net::UdpSocket> = (0..4)
+        .map(|_| std::net::UdpSocket::bind("127.0.0.1:0").unwrap())
+        .collect();
+    core::array::from_fn(|i| socks[i].local_addr().unwrap().port())
+}
+
+/// The shipped configuration's text with its four loopback addresses (FRI servo and cabinet,
+/// Net F/T driver and sensor) moved to `ports`, so that tests running at once do not meet.
+pub fn with_ports(text: &str, ports: [u16; 4]) -> String {
+    text.replace("127.0.0.1:49938", &format!("127.0.0.1:{}", ports[0]))
+        .replace("127.0.0.1:49939", &format!("127.0.0.1:{}", ports[1]))
+        .replace("127.0.0.1:49151", &format!("127.0.0.1:{}", ports[2]))
+        .replace("127.0.0.1:49152", &format!("127.0.0.1:{}", ports[3]))
+}
+
+/// Interrupts each child (as systemd or Ctrl-C does), waits up to `grace` for each to end,
+/// then kills what is left.
+pub fn interrupt_and_wait<'a>(children: impl IntoIterator<Item = &'a mut Child>, grace: Duration) {
+    let mut children: Vec<&mut Child> = children.into_iter().collect();
+    for c in &children {
+        if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
+            let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
+        }
+    }
+    for c in &mut children {
+        let until = Instant::now() + grace;
+        while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+}
+
 /// A configuration for this test: the shipped one, in lockstep over shared memory, under its own cell name, with
 /// a short reference horizon and no deadband or noise, so that numbers are exact.
 pub fn config(name: &str) -> PathBuf {
@@ -132,19 +168,7 @@ impl Processes {
 
 impl Drop for Processes {
     fn drop(&mut self) {
-        for (_, c) in &mut self.0 {
-            if let Some(pid) = rustix::process::Pid::from_raw(c.id() as i32) {
-                let _ = rustix::process::kill_process(pid, rustix::process::Signal::INT);
-            }
-        }
-        for (_, c) in &mut self.0 {
-            let until = Instant::now() + Duration::from_secs(3);
-            while Instant::now() < until && matches!(c.try_wait(), Ok(None)) {
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            let _ = c.kill();
-            let _ = c.wait();
-        }
+        interrupt_and_wait(self.0.iter_mut().map(|(_, c)| c), Duration::from_secs(3));
         let _ = Cell::remove_stale(&self.1);
     }
 }
