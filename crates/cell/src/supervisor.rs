@@ -235,6 +235,30 @@ pub enum LimitKind {
 }
 
 impl LimitKind {
+    /// The kind with this number (`k` of a cause code `400 + 10 k + index`).
+    #[must_use]
+    pub fn from_u32(k: u32) -> Option<LimitKind> {
+        use LimitKind as L;
+        [
+            L::JointPosition,
+            L::JointSpeed,
+            L::Workspace,
+            L::Force,
+            L::Moment,
+            L::JointTorque,
+            L::LinearSpeed,
+            L::AngularSpeed,
+            L::Deviation,
+            L::DeviationAngle,
+            L::ForceRate,
+            L::MomentRate,
+            L::Passivity,
+            L::RefusedSamples,
+        ]
+        .into_iter()
+        .find(|l| *l as u32 == k)
+    }
+
     fn name(self) -> &'static str {
         match self {
             LimitKind::JointPosition => "joint position",
@@ -434,6 +458,44 @@ impl HoldReason {
             }
             HoldReason::Operator => "an operator holds the cell".to_string(),
         }
+    }
+}
+
+/// The words for a status message's `cause` ([`HoldReason::code`]) when only the code is at
+/// hand (a client tool reading `status`): what the code's range says, without the limit and the
+/// value (the message carries those, and the supervisor's own sentence in its `text`).
+#[must_use]
+pub fn cause_text(code: u32) -> String {
+    let process =
+        |p: u32| Process::from_u32(p).map_or_else(|| format!("process {p}"), |p| p.name().into());
+    match code {
+        0 => "none".into(),
+        100..=199 => format!(
+            "not started: the {} process was never heard from",
+            process(code - 100)
+        ),
+        200..=299 => format!(
+            "missing: the {} process stopped sending heartbeats",
+            process(code - 200)
+        ),
+        300..=399 => format!("a non-finite value on the {}", topic_name(code - 300)),
+        400..=599 => match LimitKind::from_u32((code - 400) / 10) {
+            Some(what) => {
+                let index = (code - 400) % 10;
+                match what {
+                    LimitKind::JointPosition | LimitKind::JointSpeed | LimitKind::JointTorque => {
+                        format!("{} limit, joint {index}", what.name())
+                    }
+                    LimitKind::Workspace => format!("workspace box, axis {index}"),
+                    _ => format!("{} limit", what.name()),
+                }
+            }
+            None => format!("cause {code} (unknown to this version)"),
+        },
+        600..=699 => format!("stale: the {} is past its deadline", topic_name(code - 600)),
+        700..=799 => format!("samples of the {} missing", topic_name(code - 700)),
+        800 => "an operator holds the cell".into(),
+        _ => format!("cause {code} (unknown to this version)"),
     }
 }
 
@@ -760,6 +822,66 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
     use super::*;
+
+    #[test]
+    fn every_cause_code_reads_back_as_its_reason() {
+        let mut reasons = vec![HoldReason::Operator];
+        for p in [
+            Process::Servo,
+            Process::Admittance,
+            Process::Supervisor,
+            Process::Sim,
+        ] {
+            reasons.push(HoldReason::NotStarted(p));
+            reasons.push(HoldReason::Missing(p));
+        }
+        for t in 0..5 {
+            reasons.push(HoldReason::NotFinite(t));
+            reasons.push(HoldReason::Stale {
+                topic: t,
+                limit: 0.1,
+                value: 0.2,
+            });
+            reasons.push(HoldReason::SequenceGap {
+                topic: t,
+                missing: 1,
+            });
+        }
+        for k in 0..14 {
+            let what = LimitKind::from_u32(k).unwrap();
+            assert_eq!(what as u32, k);
+            for index in [0, 6] {
+                reasons.push(HoldReason::Limit {
+                    what,
+                    index,
+                    limit: 1.0,
+                    value: 2.0,
+                });
+            }
+        }
+        assert!(LimitKind::from_u32(14).is_none());
+        for r in reasons {
+            let text = cause_text(r.code());
+            assert!(!text.contains("unknown"), "{r:?}: {text}");
+            // the process, the topic or the limit the reason names is in the words
+            let named = match r {
+                HoldReason::NotStarted(p) | HoldReason::Missing(p) => p.name().to_string(),
+                HoldReason::NotFinite(t)
+                | HoldReason::Stale { topic: t, .. }
+                | HoldReason::SequenceGap { topic: t, .. } => topic_name(t).to_string(),
+                HoldReason::Limit {
+                    what: LimitKind::Workspace,
+                    ..
+                } => "workspace".to_string(),
+                HoldReason::Limit { what, .. } => what.name().to_string(),
+                HoldReason::Operator => "operator".to_string(),
+            };
+            assert!(text.contains(&named), "{r:?}: {text} does not name {named}");
+        }
+        assert_eq!(cause_text(0), "none");
+        assert!(cause_text(999).contains("unknown"));
+        assert!(cause_text(545).contains("unknown"));
+    }
 
     fn limits() -> Limits {
         Limits {

@@ -346,46 +346,37 @@ fn the_tools_attach_to_a_lockstep_cell() {
 
     // an operator's hold, resume and reset, and a tool validated before it is sent
     // (state, cause) and the whole status, for the message when it is not what was waited for
-    let status_of = |name: &str| -> ((u32, u32), String) {
-        let out = cellctl(&["status", "--json", "--cell", name]);
-        let s = text(&out.stdout);
-        let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap_or_default();
-        (
-            (
-                v["state"].as_u64().unwrap_or(99) as u32,
-                v["cause"].as_u64().unwrap_or(0) as u32,
-            ),
-            format!("{s}{}", text(&out.stderr)),
-        )
+    // waits up to 10 s for `cellctl status --json` to show (state, cause) as `want` says; the
+    // message has the last status in full
+    let wait_status = |what: &str, want: &dyn Fn(u32, u32) -> bool| {
+        let t = Instant::now();
+        loop {
+            let out = cellctl(&["status", "--json", "--cell", &name]);
+            let s = text(&out.stdout);
+            let v: serde_json::Value = serde_json::from_str(s.trim()).unwrap_or_default();
+            let state = v["state"].as_u64().unwrap_or(99) as u32;
+            let cause = v["cause"].as_u64().unwrap_or(0) as u32;
+            if want(state, cause) {
+                return;
+            }
+            assert!(
+                t.elapsed() < Duration::from_secs(10),
+                "{what}: {s}{}",
+                text(&out.stderr)
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
     };
     let out = cellctl(&["hold", "--cell", &name]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let t = Instant::now();
-    loop {
-        let (now, all) = status_of(&name);
-        if now == (CellStatus::HOLDING, 800) {
-            break;
-        }
-        assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "no operator hold: {all}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_status("no operator hold", &|state, cause| {
+        (state, cause) == (CellStatus::HOLDING, 800)
+    });
     let out = cellctl(&["resume", "--cell", &name]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
-    let t = Instant::now();
-    loop {
-        let (now, all) = status_of(&name);
-        if now.0 == CellStatus::RUNNING {
-            break;
-        }
-        assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "not running after resume: {all}"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_status("not running after resume", &|state, _| {
+        state == CellStatus::RUNNING
+    });
     let out = cellctl(&["reset", "--cell", &name]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
     let out = cellctl(&["tare", "--cell", &name]);

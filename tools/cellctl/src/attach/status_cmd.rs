@@ -29,42 +29,11 @@ pub struct StatusArgs {
     cell: CellArg,
 }
 
-/// The supervisor's cause code (`cell::supervisor::HoldReason::code`) in words.
+/// The supervisor's cause code (`cell::supervisor::HoldReason::code`) in words: the
+/// supervisor's own reading of its codes.
 #[must_use]
 pub fn cause_text(cause: u32) -> String {
-    let process =
-        |p: u32| Process::from_u32(p).map_or_else(|| format!("process {p}"), |p| p.name().into());
-    match cause {
-        0 => "none".into(),
-        100..=199 => format!(
-            "not started: the {} process was never heard from",
-            process(cause - 100)
-        ),
-        200..=299 => format!(
-            "missing: the {} process stopped sending heartbeats",
-            process(cause - 200)
-        ),
-        300..=399 => {
-            let topic = match cause - 300 {
-                0 => "state".to_string(),
-                1 => "reference".to_string(),
-                2 => "wrench".to_string(),
-                t => format!("topic #{t}"),
-            };
-            format!("a non-finite value on {topic}")
-        }
-        400..=449 => {
-            let what = match (cause - 400) / 10 {
-                0 => "joint position limit, joint",
-                1 => "joint speed limit, joint",
-                2 => "workspace box, axis",
-                3 => "force limit",
-                _ => "moment limit",
-            };
-            format!("{what} {}", (cause - 400) % 10)
-        }
-        c => format!("cause {c} (unknown to this cellctl)"),
-    }
+    cell::supervisor::cause_text(cause)
 }
 
 /// Runs `cellctl status`.
