@@ -10,7 +10,7 @@ use bus::{Cell, CellStatus, CompliantReference, Goal, Process, RobotState, SimPu
 use dq::{DualQuat, UnitDualQuat, Vec8};
 
 use crate::config::CellConfig;
-use crate::runtime::RuntimeError;
+use crate::process::RuntimeError;
 
 /// The roles, in the order they start; they stop in the reverse order of [`STOP_ORDER`].
 pub const START_ORDER: [&str; 4] = ["supervisor", "sim", "servo", "admittance"];

@@ -23,7 +23,7 @@ pub mod goal;
 pub mod launcher;
 pub mod link;
 pub mod logging;
-pub mod runtime;
+pub mod process;
 pub mod servo;
 pub mod sim_robot;
 pub mod supervisor;

@@ -27,7 +27,7 @@ use fri::{
 use model::{ChainData, SerialChain};
 
 use crate::config::CellConfig;
-use crate::runtime::RuntimeError;
+use crate::process::RuntimeError;
 use crate::sim_robot::SimRobot;
 
 /// The servo's side of FRI: a [`RemoteSocket`] bound to `fri.local`, accepting only

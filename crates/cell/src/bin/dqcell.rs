@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Args, Parser, Subcommand};
 
 use cell::config::CellConfig;
-use cell::runtime::RuntimeError;
+use cell::process::RuntimeError;
 
 /// The dqcell robot-cell control daemon.
 #[derive(Parser)]
@@ -226,17 +226,17 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Role::Servo(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::runtime::run_servo(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_servo(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Admittance(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::runtime::run_admittance(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_admittance(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Supervisor(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::runtime::run_supervisor(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_supervisor(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Sim(c) => {
             let config = start(&c)?;
@@ -247,7 +247,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 )));
             }
             let stop = stop_flag()?;
-            cell::runtime::run_sim(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_sim(&c.config, &config, &stop).map_err(runtime)
         }
         Role::Up(c) => {
             let config = start(&c)?;
@@ -316,8 +316,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 )));
             }
             // validated here so a bad wrench file stops the demo before anything starts
-            cell::runtime::load_wrench(&common.config, &config).map_err(|e| Failure::Input(e.0))?;
-            let w = cell::runtime::load_wrench_config(&common.config, &config)
+            cell::process::load_wrench(&common.config, &config).map_err(|e| Failure::Input(e.0))?;
+            let w = cell::process::load_wrench_config(&common.config, &config)
                 .map_err(|e| Failure::Input(e.0))?;
             // the deadband takes threshold + edge / 2 off a force well above it
             let offset = w.deadband.force + 0.5 * w.deadband.force_edge;

@@ -1,0 +1,290 @@
+//! The supervisor process.
+
+use super::shell::{Beat, cycle_stats};
+#[allow(clippy::wildcard_imports)]
+use super::*;
+
+/// The supervisor process: the safety policy of [`crate::supervisor`] over the cell's topics
+/// (`docs/safety.md`).
+pub fn run_supervisor(
+    config_path: &str,
+    config: &CellConfig,
+    stop: &AtomicBool,
+) -> Result<(), RuntimeError> {
+    use crate::supervisor::Watched;
+    let chain = load_chain(config_path, config)?;
+    let sup = &config.supervisor;
+    let n = chain.dof();
+    if !sup.joint_torque.is_empty() && sup.joint_torque.len() != n {
+        return Err(RuntimeError(format!(
+            "{config_path}: supervisor.joint_torque has {} values; {} has {n} joints",
+            sup.joint_torque.len(),
+            chain.name()
+        )));
+    }
+    let limits = crate::supervisor::Limits {
+        joint_position: chain
+            .active_limits()
+            .map(|l| {
+                (
+                    l.position_min + sup.joint_margin,
+                    l.position_max - sup.joint_margin,
+                )
+            })
+            .collect(),
+        joint_speed: vec![sup.joint_speed; n],
+        joint_torque: sup.joint_torque.clone(),
+        workspace: [
+            (sup.workspace[0], sup.workspace[1]),
+            (sup.workspace[2], sup.workspace[3]),
+            (sup.workspace[4], sup.workspace[5]),
+        ],
+        cartesian_speed: (sup.linear_speed, sup.angular_speed),
+        deviation: (sup.deviation, sup.deviation_angle),
+        force: sup.force,
+        moment: sup.moment,
+        wrench_rate: (sup.force_rate, sup.moment_rate),
+        passivity: (sup.passivity_window_s, sup.passivity_threshold_j),
+    };
+    let deadline = config.supervisor.heartbeat_deadline_s;
+    let mut required = vec![
+        (crate::supervisor::Process::Servo, deadline),
+        (crate::supervisor::Process::Admittance, deadline),
+    ];
+    if config.cell.simulated {
+        required.push((crate::supervisor::Process::Sim, deadline));
+    }
+    let mut core = SupervisorCore::new(&required)
+        .with_limits(limits)
+        .with_reactions(sup.reactions);
+    let cell = tri!(
+        Cell::open(&config.cell.name, Process::Supervisor),
+        "supervisor"
+    );
+    let mut beats = tri!(cell.subscriber::<Heartbeat>(), "supervisor");
+    let mut states = tri!(cell.subscriber::<RobotState>(), "supervisor");
+    let mut references = tri!(cell.subscriber::<CompliantReference>(), "supervisor");
+    let mut wrenches = tri!(cell.subscriber::<WrenchState>(), "supervisor");
+    let mut raw = tri!(cell.subscriber::<FtSample>(), "supervisor");
+    let mut energies = tri!(cell.subscriber::<AdmittanceEnergy>(), "supervisor");
+    let mut operator = tri!(cell.subscriber::<OperatorCommand>(), "supervisor");
+    let mut commands = tri!(cell.publisher::<SupervisorCommand>(), "supervisor");
+    let mut status = tri!(cell.publisher::<CellStatus>(), "supervisor");
+    let mut beat = Beat::new(&cell, Process::Supervisor)?;
+    let period_ns = (1e9 / config.supervisor.rate_hz).round() as u64;
+    let servo_period = 1.0 / config.servo.rate_hz;
+    let topic_deadline = sup.topic_deadline_s;
+    let mut lp = tri!(rt::PeriodicLoop::new(period_ns), "supervisor");
+    let origin = std::time::Instant::now();
+    beat.send(Heartbeat::READY, CycleStats::default(), true);
+    let mut last_text = String::new();
+    let mut prev_state: Option<(u64, UnitDualQuat)> = None;
+    let mut prev_wrench: Option<(u64, [f64; 6])> = None;
+    let mut refused_before: Option<(u64, u32)> = None;
+    let mut last_raw: Option<u64> = None;
+    // the newest timestamp of each watched topic, once it has spoken
+    let mut seen_ns: [Option<u64>; 5] = [None; 5];
+    while !stop.load(Ordering::Relaxed) {
+        lp.wait();
+        let t = origin.elapsed().as_secs_f64();
+        let now_ns = bus::monotonic_ns();
+        let _ = beats.for_each(|h| {
+            let p = crate::supervisor::Process::from_u32(h.process);
+            if let Some(p) = p
+                && h.state != Heartbeat::STOPPING
+            {
+                core.heartbeat(p, t);
+            }
+        });
+        let _ = operator.for_each(|c| match c.command {
+            OperatorCommand::HOLD => core.operator_hold(true),
+            OperatorCommand::RESUME => core.operator_hold(false),
+            OperatorCommand::RESET => core.reset(),
+            _ => {}
+        });
+        // the robot's state: limits, then the end-effector's speed against the last cycle's
+        let mut finite = true;
+        let mut newest_state = None;
+        let _ = states.for_each(|s| {
+            finite &= s.all_finite();
+            newest_state = Some(*s);
+        });
+        if !finite {
+            core.not_finite(Watched::State as u32);
+        } else if let Some(s) = newest_state
+            && s.n as usize == n
+        {
+            seen_ns[0] = Some(s.header.timestamp_ns);
+            if s.mode != RobotState::STARTING {
+                let x = UnitDualQuat::new_unchecked(pose_of(&s.pose));
+                let p = x.translation();
+                core.check_state(&s.q[..n], &s.qd[..n], &s.tau[..n], &[p[0], p[1], p[2]]);
+                if let Some((k0, x0)) = prev_state
+                    && s.header.sequence > k0
+                {
+                    let dt = (s.header.sequence - k0) as f64 * servo_period;
+                    let v = (p - x0.translation()).norm() / dt;
+                    let w = rotation_angle(&x0, &x) / dt;
+                    core.check_cartesian_speed(v, w);
+                }
+                prev_state = Some((s.header.sequence, x));
+            }
+        }
+        // the reference: finite, and how far the admittance has bent x_d
+        let mut finite = true;
+        let mut newest_ref = None;
+        let _ = references.for_each(|r| {
+            finite &= r.all_finite();
+            newest_ref = Some(*r);
+        });
+        if !finite {
+            core.not_finite(Watched::Reference as u32);
+        } else if let Some(r) = newest_ref {
+            seen_ns[1] = Some(r.header.timestamp_ns);
+            if r.header.is_valid() {
+                let x_c = UnitDualQuat::new_unchecked(pose_of(&r.x));
+                let x_d = UnitDualQuat::new_unchecked(pose_of(&r.goal));
+                core.check_deviation(
+                    (x_c.translation() - x_d.translation()).norm(),
+                    rotation_angle(&x_c, &x_d),
+                );
+            }
+        }
+        // the wrench: magnitude, rate against the last cycle's, samples the pipeline refused
+        let mut finite = true;
+        let mut newest_wrench = None;
+        let _ = wrenches.for_each(|s| {
+            finite &= s.all_finite();
+            newest_wrench = Some(*s);
+        });
+        if !finite {
+            core.not_finite(Watched::Wrench as u32);
+        } else if let Some(w) = newest_wrench {
+            seen_ns[2] = Some(w.header.timestamp_ns);
+            // refused samples since the last cycle; a non-finite one is a broken sensor
+            let (delta, nan) = refused_before.map_or((0, 0), |(b, nb)| {
+                (
+                    w.invalid_samples.saturating_sub(b),
+                    w.not_finite_samples.saturating_sub(nb),
+                )
+            });
+            if nan > 0 {
+                core.not_finite(Watched::RawWrench as u32);
+            }
+            core.refused_samples(delta);
+            refused_before = Some((w.invalid_samples, w.not_finite_samples));
+            if w.header.is_valid() {
+                core.check_wrench(&w.compensated);
+                if let Some((k0, w0)) = prev_wrench
+                    && w.header.sequence > k0
+                {
+                    let dt = (w.header.sequence - k0) as f64 * servo_period;
+                    core.check_wrench_rate(&w0, &w.compensated, dt);
+                }
+                prev_wrench = Some((w.header.sequence, w.compensated));
+            }
+        }
+        // the raw samples: finite, and whether the sensor's sequence skipped
+        // (a full buffer may have overflowed: the gap to the previous cycle's last sample is then
+        // the supervisor's own loss, not the sensor's, and is not counted)
+        let mut finite = true;
+        let mut missing = 0;
+        let mut boundary = 0;
+        let mut batch = 0usize;
+        let previous = last_raw;
+        let _ = raw.for_each(|s| {
+            finite &= s.all_finite();
+            seen_ns[3] = Some(s.header.timestamp_ns);
+            if let Some(l) = last_raw
+                && s.sensor_sequence > l + 1
+            {
+                if batch == 0 && previous == Some(l) {
+                    boundary = s.sensor_sequence - l - 1;
+                } else {
+                    missing += s.sensor_sequence - l - 1;
+                }
+            }
+            batch += 1;
+            last_raw = Some(s.sensor_sequence);
+        });
+        if batch < <FtSample as bus::Topic>::SETTINGS.buffer {
+            missing += boundary;
+        }
+        if !finite {
+            core.not_finite(Watched::RawWrench as u32);
+        }
+        core.sequence_gap(Watched::RawWrench, missing);
+        // the passivity monitor
+        let mut newest_energy = None;
+        let _ = energies.for_each(|e| newest_energy = Some(*e));
+        if let Some(e) = newest_energy {
+            seen_ns[4] = Some(e.header.timestamp_ns);
+            core.check_energy(t, e.generated, e.started_ns);
+        }
+        // freshness of every topic that has spoken
+        for (k, ts) in seen_ns.iter().enumerate() {
+            if let (Some(ts), Some(topic)) = (ts, Watched::from_u32(k as u32)) {
+                let age = now_ns.saturating_sub(*ts) as f64 * 1e-9;
+                core.check_fresh(topic, age, topic_deadline);
+            }
+        }
+        let verdict = core.verdict(t);
+        let mut cmd = SupervisorCommand {
+            command: match verdict {
+                Verdict::Run | Verdict::Warn(_) => SupervisorCommand::RUN,
+                Verdict::Hold(_) => SupervisorCommand::HOLD,
+                Verdict::Stop(_) => SupervisorCommand::STOP,
+            },
+            ..SupervisorCommand::default()
+        };
+        let _ = commands.publish_stamped(&mut cmd, true);
+        let mut st = CellStatus {
+            state: match verdict {
+                Verdict::Run | Verdict::Warn(_) => CellStatus::RUNNING,
+                Verdict::Hold(_) => CellStatus::HOLDING,
+                Verdict::Stop(_) => CellStatus::STOPPED,
+            },
+            cause: verdict.cause().map_or(0, HoldReason::code),
+            alive: core.alive_mask(t),
+            ..CellStatus::default()
+        };
+        if let Some((limit, value)) = verdict.cause().and_then(HoldReason::limit_value) {
+            st.limit = limit;
+            st.value = value;
+        }
+        let text = match verdict {
+            Verdict::Run => "running".to_string(),
+            Verdict::Warn(r) => format!("running; warning: {}", r.text()),
+            Verdict::Hold(r) => holding_text(r),
+            Verdict::Stop(r) => format!("stopped until reset: {}", r.text()),
+        };
+        st.set_text(&text);
+        if text != last_text {
+            match verdict {
+                Verdict::Run => tracing::info!("supervisor: {text}"),
+                Verdict::Warn(_) | Verdict::Hold(_) => tracing::warn!("supervisor: {text}"),
+                Verdict::Stop(_) => tracing::error!("supervisor: {text}"),
+            }
+            last_text = text;
+        }
+        let _ = status.publish_stamped(&mut st, true);
+        lp.cycle_done();
+        beat.send(
+            Heartbeat::RUNNING,
+            cycle_stats(&lp.stats().snapshot()),
+            false,
+        );
+    }
+    // leaving: tell the servo to hold before going
+    let mut cmd = SupervisorCommand {
+        command: SupervisorCommand::HOLD,
+        ..SupervisorCommand::default()
+    };
+    let _ = commands.publish_stamped(&mut cmd, true);
+    beat.send(Heartbeat::STOPPING, CycleStats::default(), true);
+    Ok(())
+}
+
+fn holding_text(r: HoldReason) -> String {
+    format!("holding: {}", r.text())
+}
