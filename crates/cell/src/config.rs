@@ -502,6 +502,22 @@ impl core::fmt::Display for ConfigError {
 
 impl std::error::Error for ConfigError {}
 
+impl ConfigError {
+    /// The error of `table.key` in the configuration `text` of `file`, at that key's line.
+    #[must_use]
+    pub fn at(file: &str, text: &str, table: &str, key: &str, reason: String) -> ConfigError {
+        ConfigError {
+            file: file.to_string(),
+            line: line_of(text, table, key),
+            reason: if table.is_empty() {
+                format!("{key}: {reason}")
+            } else {
+                format!("{table}.{key}: {reason}")
+            },
+        }
+    }
+}
+
 /// `"address:port"`: one interface (not 0.0.0.0 or ::) and, unless `local`, a port.
 fn parse_addr(text: &str, local: bool) -> Result<SocketAddr, String> {
     let a: SocketAddr = text
@@ -551,13 +567,20 @@ fn line_of(text: &str, table: &str, key: &str) -> usize {
 impl CellConfig {
     /// Parses and validates `text`, read from `file` (used in messages).
     pub fn parse(file: &str, text: &str) -> Result<CellConfig, ConfigError> {
-        let config: CellConfig = toml::from_str(text).map_err(|e| ConfigError {
+        let config = CellConfig::parse_as_written(file, text)?;
+        config.validate(file, text)?;
+        Ok(config)
+    }
+
+    /// Parses `text`, read from `file`, without validating it: the configuration as written,
+    /// to which the command line's overrides apply before it is validated
+    /// ([`crate::plan::Plan::load`]).
+    pub fn parse_as_written(file: &str, text: &str) -> Result<CellConfig, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError {
             file: file.to_string(),
             line: e.span().map_or(0, |s| line_at(text, s.start)),
             reason: e.message().to_string(),
-        })?;
-        config.validate(file, text)?;
-        Ok(config)
+        })
     }
 
     /// Reads, parses and validates `path`.
@@ -570,15 +593,11 @@ impl CellConfig {
         Self::parse(path, &text)
     }
 
-    fn validate(&self, file: &str, text: &str) -> Result<(), ConfigError> {
-        let fail = |table: &str, key: &str, reason: String| ConfigError {
-            file: file.to_string(),
-            line: line_of(text, table, key),
-            reason: if table.is_empty() {
-                format!("{key}: {reason}")
-            } else {
-                format!("{table}.{key}: {reason}")
-            },
+    /// Validates the configuration `text` of `file` parsed into `self`: every key in its range,
+    /// the links consistent.
+    pub fn validate(&self, file: &str, text: &str) -> Result<(), ConfigError> {
+        let fail = |table: &str, key: &str, reason: String| {
+            ConfigError::at(file, text, table, key, reason)
         };
         let name = &self.cell.name;
         if name.is_empty()

@@ -9,13 +9,100 @@ use std::time::{Duration, Instant};
 use bus::{Cell, CellStatus, CompliantReference, Goal, Process, RobotState, SimPush};
 use dq::{DualQuat, UnitDualQuat, Vec8};
 
-use crate::config::CellConfig;
-use crate::process::RuntimeError;
+use crate::plan::Plan;
+use crate::shell::BusError;
 
 /// The roles, in the order they start; they stop in the reverse order of [`STOP_ORDER`].
 pub const START_ORDER: [&str; 4] = ["supervisor", "sim", "servo", "admittance"];
 /// The order they stop: the admittance first (the servo then holds), the supervisor last.
 pub const STOP_ORDER: [&str; 4] = ["admittance", "servo", "sim", "supervisor"];
+
+/// Why `up`, `demo` or `soak` (or a tool starting the cell) could not go on.
+#[derive(Debug)]
+pub enum LaunchError {
+    /// This executable's path is unknown.
+    CurrentExe(std::io::Error),
+    /// The `dqcell` executable is not beside this one: build it.
+    NoExecutable(std::path::PathBuf),
+    /// A process could not be started.
+    Spawn {
+        /// Its role.
+        role: &'static str,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The launcher could not attach to the cell as a client (`what`: `client`, `demo`, `soak`).
+    Client {
+        /// Who attached.
+        what: &'static str,
+        /// Why.
+        source: BusError,
+    },
+    /// Ctrl-C before the cell ran.
+    Interrupted,
+    /// A process of the cell ended.
+    Ended {
+        /// Who says it (`""`, `"soak: "`).
+        context: &'static str,
+        /// The role.
+        role: &'static str,
+        /// Its exit status.
+        status: String,
+        /// After how long (s), if it had run.
+        after_s: Option<f64>,
+    },
+    /// `up`: a process ended and the cell was stopped.
+    CellStopped,
+    /// The cell did not reach the state the launcher waits for within its time.
+    NotStarted(&'static str),
+    /// The demo has no pose to start from.
+    NoPose,
+}
+
+impl core::fmt::Display for LaunchError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LaunchError::CurrentExe(e) => write!(f, "cannot find the dqcell executable: {e}"),
+            LaunchError::NoExecutable(p) => write!(
+                f,
+                "{} not found: build it (cargo build --release --bin dqcell)",
+                p.display()
+            ),
+            LaunchError::Spawn { role, source } => {
+                write!(f, "cannot start the {role} process: {source}")
+            }
+            LaunchError::Client { what, source } => write!(f, "{what}: {source}"),
+            LaunchError::Interrupted => f.write_str("interrupted"),
+            LaunchError::Ended {
+                context,
+                role,
+                status,
+                after_s,
+            } => {
+                write!(f, "{context}the {role} process ended ({status})")?;
+                if let Some(t) = after_s {
+                    write!(f, " after {t:.0} s")?;
+                }
+                Ok(())
+            }
+            LaunchError::CellStopped => {
+                f.write_str("a process of the cell ended; the cell is stopped")
+            }
+            LaunchError::NotStarted(what) => f.write_str(what),
+            LaunchError::NoPose => f.write_str("no pose yet"),
+        }
+    }
+}
+
+impl std::error::Error for LaunchError {}
+
+/// A client's bus error as the launcher's.
+fn client<E: Into<BusError>>(what: &'static str) -> impl Fn(E) -> LaunchError {
+    move |e| LaunchError::Client {
+        what,
+        source: e.into(),
+    }
+}
 
 /// The cell's children.
 pub struct Children {
@@ -32,7 +119,7 @@ impl Children {
         cell_name: &str,
         simulated: bool,
         extra: &[String],
-    ) -> Result<Children, RuntimeError> {
+    ) -> Result<Children, LaunchError> {
         let exe = dqcell_executable()?;
         // what a killed earlier run left behind
         if let Ok(c) = Cell::remove_stale(cell_name)
@@ -61,7 +148,7 @@ impl Children {
                 .args(extra)
                 .stdin(Stdio::null())
                 .spawn()
-                .map_err(|e| RuntimeError(format!("cannot start the {role} process: {e}")))?;
+                .map_err(|source| LaunchError::Spawn { role, source })?;
             children.children.push((role, child));
         }
         Ok(children)
@@ -122,9 +209,8 @@ impl Drop for Children {
 /// The `dqcell` executable: this one if it is `dqcell`, else the `dqcell` beside it (a tool
 /// such as `cell_latency` starts the cell's processes from the same build). Never this process
 /// itself under another name: it would start itself again.
-pub fn dqcell_executable() -> Result<std::path::PathBuf, RuntimeError> {
-    let me = std::env::current_exe()
-        .map_err(|e| RuntimeError(format!("cannot find the dqcell executable: {e}")))?;
+pub fn dqcell_executable() -> Result<std::path::PathBuf, LaunchError> {
+    let me = std::env::current_exe().map_err(LaunchError::CurrentExe)?;
     if me.file_stem().is_some_and(|n| n == "dqcell") {
         return Ok(me);
     }
@@ -132,10 +218,7 @@ pub fn dqcell_executable() -> Result<std::path::PathBuf, RuntimeError> {
     if beside.is_file() {
         Ok(beside)
     } else {
-        Err(RuntimeError(format!(
-            "{} not found: build it (cargo build --release --bin dqcell)",
-            beside.display()
-        )))
+        Err(LaunchError::NoExecutable(beside))
     }
 }
 
@@ -162,13 +245,14 @@ pub struct Watch {
 
 impl Watch {
     /// Attaches to `cell_name` as a client.
-    pub fn open(cell_name: &str) -> Result<Watch, RuntimeError> {
-        let e = |e: &dyn std::fmt::Display| RuntimeError(format!("client: {e}"));
-        let cell = Cell::open(cell_name, Process::Client).map_err(|x| e(&x))?;
+    pub fn open(cell_name: &str) -> Result<Watch, LaunchError> {
+        let cell = Cell::open(cell_name, Process::Client).map_err(client("client"))?;
         Ok(Watch {
-            state: cell.subscriber::<RobotState>().map_err(|x| e(&x))?,
-            reference: cell.subscriber::<CompliantReference>().map_err(|x| e(&x))?,
-            status: cell.subscriber::<CellStatus>().map_err(|x| e(&x))?,
+            state: cell.subscriber::<RobotState>().map_err(client("client"))?,
+            reference: cell
+                .subscriber::<CompliantReference>()
+                .map_err(client("client"))?,
+            status: cell.subscriber::<CellStatus>().map_err(client("client"))?,
             cell,
             last_state: None,
             last_reference: None,
@@ -215,15 +299,9 @@ impl Watch {
 
 /// `dqcell up`: starts the cell, waits for it to run, prints a status line a second until
 /// `stop`, then stops it in order.
-pub fn up(
-    config_path: &str,
-    config: &CellConfig,
-    extra: &[String],
-    stop: &AtomicBool,
-) -> Result<(), RuntimeError> {
-    let mut children =
-        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
-    let mut watch = Watch::open(&config.cell.name)?;
+pub fn up(plan: &Plan, extra: &[String], stop: &AtomicBool) -> Result<(), LaunchError> {
+    let mut children = Children::start(&plan.file, &plan.name, plan.simulated(), extra)?;
+    let mut watch = Watch::open(&plan.name)?;
     let started = Instant::now();
     let mut last_print = Instant::now();
     let mut last_cycles = 0u64;
@@ -237,23 +315,20 @@ pub fn up(
                 tracing::error!("dqcell: the {role} process ended ({status})");
             }
             children.stop();
-            return Err(RuntimeError(
-                "a process of the cell ended; the cell is stopped".into(),
-            ));
+            return Err(LaunchError::CellStopped);
         }
         if !announced && watch.running() {
             tracing::info!(
                 "dqcell: cell \"{}\" running after {:.1} s (Ctrl-C stops it)",
-                config.cell.name,
+                plan.name,
                 started.elapsed().as_secs_f64()
             );
             announced = true;
         }
         if !announced && started.elapsed() > Duration::from_secs(30) {
             children.stop();
-            return Err(RuntimeError(
-                "the cell did not report running within 30 s; see the processes' messages above"
-                    .into(),
+            return Err(LaunchError::NotStarted(
+                "the cell did not report running within 30 s; see the processes' messages above",
             ));
         }
         if last_print.elapsed() >= Duration::from_secs(1) {
@@ -336,41 +411,46 @@ pub const OBJECT_KG: f64 = 0.74;
 /// `dqcell demo`: starts the cell, runs the scripted interaction, stops it, and returns the
 /// summary. Progress goes to standard error.
 pub fn demo(
-    config_path: &str,
-    config: &CellConfig,
+    plan: &Plan,
     extra: &[String],
     stop: &AtomicBool,
     deadband_offset: f64,
-) -> Result<DemoSummary, RuntimeError> {
-    let mut children =
-        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
-    let mut watch = Watch::open(&config.cell.name)?;
-    let e = |e: &dyn std::fmt::Display| RuntimeError(format!("demo: {e}"));
-    let mut push = watch.cell().publisher::<SimPush>().map_err(|x| e(&x))?;
-    let mut goal = watch.cell().publisher::<Goal>().map_err(|x| e(&x))?;
+) -> Result<DemoSummary, LaunchError> {
+    let mut children = Children::start(&plan.file, &plan.name, plan.simulated(), extra)?;
+    let mut watch = Watch::open(&plan.name)?;
+    let mut push = watch
+        .cell()
+        .publisher::<SimPush>()
+        .map_err(client("demo"))?;
+    let mut goal = watch.cell().publisher::<Goal>().map_err(client("demo"))?;
     let started = Instant::now();
     tracing::info!(
         "demo: starting the cell \"{}\" against the simulator",
-        config.cell.name
+        plan.name
     );
     // wait for running and the start-up tare
     loop {
         if stop.load(Ordering::Relaxed) {
-            return Err(RuntimeError("interrupted".into()));
+            return Err(LaunchError::Interrupted);
         }
         std::thread::sleep(Duration::from_millis(20));
         watch.poll();
         let gone = children.exited();
         if let Some((role, status)) = gone.first() {
-            return Err(RuntimeError(format!("the {role} process ended ({status})")));
+            return Err(LaunchError::Ended {
+                context: "",
+                role,
+                status: status.clone(),
+                after_s: None,
+            });
         }
         let valid = watch.last_reference.is_some_and(|r| r.header.is_valid());
         if watch.running() && valid && watch.last_state.is_some_and(|s| s.mode == 1) {
             break;
         }
         if started.elapsed() > Duration::from_secs(30) {
-            return Err(RuntimeError(
-                "the cell did not start tracking within 30 s; see the processes' messages".into(),
+            return Err(LaunchError::NotStarted(
+                "the cell did not start tracking within 30 s; see the processes' messages",
             ));
         }
     }
@@ -379,7 +459,7 @@ pub fn demo(
         started.elapsed().as_secs_f64()
     );
     let Some((_, _, x_d0)) = watch.poses() else {
-        return Err(RuntimeError("no pose yet".into()));
+        return Err(LaunchError::NoPose);
     };
     let t0 = Instant::now();
     let mut samples = Vec::new();
@@ -397,7 +477,12 @@ pub fn demo(
         std::thread::sleep(Duration::from_millis(5));
         watch.poll();
         if let Some((role, status)) = children.exited().first() {
-            return Err(RuntimeError(format!("the {role} process ended ({status})")));
+            return Err(LaunchError::Ended {
+                context: "",
+                role,
+                status: status.clone(),
+                after_s: None,
+            });
         }
         let t = t0.elapsed().as_secs_f64();
         if step < script.len() && t >= script[step].0 {
@@ -410,7 +495,7 @@ pub fn demo(
                 };
                 push.publish_stamped(&mut p, true)
                     .map(|_| ())
-                    .map_err(|x| e(&x))
+                    .map_err(client("demo"))
             };
             match step {
                 0 => send([PUSH_N, 0.0, 0.0, 0.0, 0.0, 0.0], 3.0)?,
@@ -427,7 +512,7 @@ pub fn demo(
                         duration_s: 2.0,
                         ..Goal::default()
                     };
-                    goal.publish_stamped(&mut g, true).map_err(|x| e(&x))?;
+                    goal.publish_stamped(&mut g, true).map_err(client("demo"))?;
                 }
                 _ => break,
             }
@@ -470,7 +555,7 @@ pub fn demo(
         ]
     });
     children.stop();
-    let law = &config.admittance.law;
+    let law = &plan.admittance.law;
     Ok(DemoSummary {
         peak_deflection: (
             peak,
@@ -521,27 +606,30 @@ pub struct SoakSummary {
 /// 10 s, and a summary: the servo's overruns and worst lateness, each process's resident
 /// memory at the start and at the end.
 pub fn soak(
-    config_path: &str,
-    config: &CellConfig,
+    plan: &Plan,
     extra: &[String],
     stop: &AtomicBool,
     duration: Duration,
     max_force: f64,
-) -> Result<SoakSummary, RuntimeError> {
-    let mut children =
-        Children::start(config_path, &config.cell.name, config.cell.simulated, extra)?;
-    let mut watch = Watch::open(&config.cell.name)?;
-    let e = |e: &dyn std::fmt::Display| RuntimeError(format!("soak: {e}"));
-    let mut push = watch.cell().publisher::<SimPush>().map_err(|x| e(&x))?;
+) -> Result<SoakSummary, LaunchError> {
+    let mut children = Children::start(&plan.file, &plan.name, plan.simulated(), extra)?;
+    let mut watch = Watch::open(&plan.name)?;
+    let mut push = watch
+        .cell()
+        .publisher::<SimPush>()
+        .map_err(client("soak"))?;
     let started = Instant::now();
     while !watch.running() {
         if stop.load(Ordering::Relaxed) || started.elapsed() > Duration::from_secs(30) {
-            return Err(RuntimeError("soak: the cell did not start".into()));
+            return Err(LaunchError::NotStarted("soak: the cell did not start"));
         }
         if let Some((role, status)) = children.exited().first() {
-            return Err(RuntimeError(format!(
-                "soak: the {role} process ended ({status})"
-            )));
+            return Err(LaunchError::Ended {
+                context: "soak: ",
+                role,
+                status: status.clone(),
+                after_s: None,
+            });
         }
         std::thread::sleep(Duration::from_millis(20));
         watch.poll();
@@ -555,7 +643,7 @@ pub fn soak(
     let at_start = memory(&children);
     let mut summary = SoakSummary::default();
     // a small deterministic generator (xorshift), seeded by the configuration's seed
-    let mut rng: u64 = config.sim.as_ref().map_or(1, |s| s.seed).max(1) ^ 0x9e37_79b9_7f4a_7c15;
+    let mut rng: u64 = plan.sim.as_ref().map_or(1, |s| s.seed).max(1) ^ 0x9e37_79b9_7f4a_7c15;
     let mut next = move || {
         rng ^= rng << 13;
         rng ^= rng >> 7;
@@ -570,10 +658,12 @@ pub fn soak(
         std::thread::sleep(Duration::from_millis(20));
         watch.poll();
         if let Some((role, status)) = children.exited().first() {
-            return Err(RuntimeError(format!(
-                "soak: the {role} process ended ({status}) after {:.0} s",
-                t0.elapsed().as_secs_f64()
-            )));
+            return Err(LaunchError::Ended {
+                context: "soak: ",
+                role,
+                status: status.clone(),
+                after_s: Some(t0.elapsed().as_secs_f64()),
+            });
         }
         let dt = last_tick.elapsed().as_secs_f64();
         last_tick = Instant::now();

@@ -11,8 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Args, Parser, Subcommand};
 
-use cell::config::CellConfig;
-use cell::process::RuntimeError;
+use cell::plan::{Overrides, Plan};
 
 /// The dqcell robot-cell control daemon.
 #[derive(Parser)]
@@ -92,43 +91,15 @@ enum Failure {
     Runtime(String),
 }
 
-fn load(common: &Common) -> Result<CellConfig, Failure> {
-    let mut c = CellConfig::load(&common.config).map_err(|e| Failure::Input(e.to_string()))?;
-    if common.lockstep {
-        c.cell.lockstep = true;
-    }
-    if common.sim || common.lockstep {
-        if c.sim.is_none() {
-            return Err(Failure::Input(format!(
-                "--sim: {} has no [sim] table to simulate the robot with",
-                common.config
-            )));
-        }
-        c.cell.simulated = true;
-        c.cell.link = cell::config::Link::Shm;
-        c.cell.sensor = cell::config::SensorLink::Shm;
-    }
-    // the overrides must still make a consistent cell
-    if let Err((table, key, reason)) = c.check_links() {
-        return Err(Failure::Input(format!(
-            "{}: {table}.{key}: {reason}{}",
-            common.config,
-            if common.lockstep {
-                " (with --lockstep)"
-            } else {
-                ""
-            }
-        )));
-    }
-    if let Some(name) = &common.cell {
-        if bus::validate_cell_name(name).is_err() {
-            return Err(Failure::Input(format!(
-                "--cell \"{name}\": 1 to 32 characters of a-z, 0-9, _ and -"
-            )));
-        }
-        c.cell.name = name.clone();
-    }
-    Ok(c)
+/// The plan of the configuration, the command line's overrides applied before it is
+/// validated.
+fn load(common: &Common) -> Result<Plan, Failure> {
+    let overrides = Overrides {
+        lockstep: common.lockstep,
+        sim: common.sim,
+        cell: common.cell.clone(),
+    };
+    Plan::load(&common.config, &overrides).map_err(|e| Failure::Input(e.to_string()))
 }
 
 fn passthrough(common: &Common) -> Vec<String> {
@@ -151,15 +122,15 @@ fn passthrough(common: &Common) -> Vec<String> {
 }
 
 /// The configuration, then the process's logs from `--log`, `RUST_LOG` or `cell.log`.
-fn start(common: &Common) -> Result<CellConfig, Failure> {
-    let config = load(common)?;
-    cell::logging::init(common.log.as_deref(), config.cell.log.as_deref())
+fn start(common: &Common) -> Result<Plan, Failure> {
+    let plan = load(common)?;
+    cell::logging::init(common.log.as_deref(), plan.log.as_deref())
         .map_err(|e| Failure::Input(e.to_string()))?;
-    Ok(config)
+    Ok(plan)
 }
 
-fn runtime(e: RuntimeError) -> Failure {
-    Failure::Runtime(e.0)
+fn runtime(e: impl std::fmt::Display) -> Failure {
+    Failure::Runtime(e.to_string())
 }
 
 fn stop_flag() -> Result<Arc<AtomicBool>, Failure> {
@@ -226,33 +197,33 @@ fn run(cli: Cli) -> Result<(), Failure> {
         Role::Servo(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::process::run_servo(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_servo(&config, &stop).map_err(runtime)
         }
         Role::Admittance(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::process::run_admittance(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_admittance(&config, &stop).map_err(runtime)
         }
         Role::Supervisor(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::process::run_supervisor(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_supervisor(&config, &stop).map_err(runtime)
         }
         Role::Sim(c) => {
             let config = start(&c)?;
-            if !config.cell.simulated {
+            let Some(sim) = &config.sim else {
                 return Err(Failure::Input(format!(
                     "sim: {} has cell.simulated = false: the real robot is this cell's robot",
                     c.config
                 )));
-            }
+            };
             let stop = stop_flag()?;
-            cell::process::run_sim(&c.config, &config, &stop).map_err(runtime)
+            cell::process::run_sim(&config, sim, &stop).map_err(runtime)
         }
         Role::Up(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
-            cell::launcher::up(&c.config, &config, &passthrough(&c), &stop).map_err(runtime)
+            cell::launcher::up(&config, &passthrough(&c), &stop).map_err(runtime)
         }
         Role::Soak {
             common,
@@ -260,7 +231,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             max_force,
         } => {
             let config = start(&common)?;
-            if !config.cell.simulated {
+            if !config.simulated() {
                 return Err(Failure::Input(format!(
                     "soak: {} is for the real robot; the soak pushes the simulated arm",
                     common.config
@@ -278,7 +249,6 @@ fn run(cli: Cli) -> Result<(), Failure> {
             }
             let stop = stop_flag()?;
             let s = cell::launcher::soak(
-                &common.config,
                 &config,
                 &passthrough(&common),
                 &stop,
@@ -308,29 +278,22 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
         Role::Demo { common, out } => {
             let config = start(&common)?;
-            if !config.cell.simulated {
+            if !config.simulated() {
                 return Err(Failure::Input(format!(
                     "demo: {} is for the real robot (cell.simulated = false); the demo pushes the \
                      simulated arm: give a simulated configuration, or --sim",
                     common.config
                 )));
             }
-            // validated here so a bad wrench file stops the demo before anything starts
-            cell::process::load_wrench(&common.config, &config).map_err(|e| Failure::Input(e.0))?;
-            let w = cell::process::load_wrench_config(&common.config, &config)
-                .map_err(|e| Failure::Input(e.0))?;
+            // the plan validated the wrench file: a bad one stopped the demo before anything
+            // started
+            let w = &config.admittance.wrench_config;
             // the deadband takes threshold + edge / 2 off a force well above it
             let offset = w.deadband.force + 0.5 * w.deadband.force_edge;
             let stop = stop_flag()?;
             let t = std::time::Instant::now();
-            let s = cell::launcher::demo(
-                &common.config,
-                &config,
-                &passthrough(&common),
-                &stop,
-                offset,
-            )
-            .map_err(runtime)?;
+            let s = cell::launcher::demo(&config, &passthrough(&common), &stop, offset)
+                .map_err(runtime)?;
             write_demo(&out, &s)?;
             println!("dqcell demo: summary");
             println!(

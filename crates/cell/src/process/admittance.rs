@@ -1,33 +1,41 @@
-//! The admittance process.
+//! The admittance process: each cycle (as the cell's pace says), the robot state, the goals,
+//! gain sets and operator commands, the raw wrench samples since the last cycle, the admittance
+//! core ([`crate::admittance`]), and the compliant reference, the wrench state and the energy
+//! account out. With `cell.sensor = "netft"` its sensor thread reads the Net F/T box
+//! ([`crate::link::sensor`]); the loop reads the `FtSample` topic either way.
 
-use super::shell::{Beat, cycle_stats, prepare_rt};
-#[allow(clippy::wildcard_imports)]
-use super::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The admittance process; with `cell.sensor = "netft"`, its sensor thread reads the Net F/T
-/// box and publishes the raw wrench topic that the admittance's loop reads.
-pub fn run_admittance(
-    config_path: &str,
-    config: &CellConfig,
-    stop: &AtomicBool,
-) -> Result<(), RuntimeError> {
-    if config.cell.sensor != SensorLink::Netft {
-        return run_admittance_loop(config_path, config, stop);
-    }
-    let driver = crate::link::open_netft_driver(config)?;
+use bus::{
+    AdmittanceEnergy, AdmittanceGains, Cell, CompliantReference, CycleStats, FtSample, Goal,
+    Heartbeat, OperatorCommand, Process, RobotState, WrenchState,
+};
+use wrench::{RawSample, WrenchPipeline};
+
+use super::{CoreError, ProcessError, dual_quat_of, vec8_of};
+use crate::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
+use crate::link::shm::LOCKSTEP_TIMEOUT;
+use crate::link::{open_netft_driver, run_netft_driver};
+use crate::plan::{Plan, SensorPlan};
+use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop, prepare_rt};
+
+/// The admittance process of `plan`, until `stop`; with a Net F/T sensor, its driver's thread
+/// beside the loop.
+pub fn run_admittance(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
+    let SensorPlan::Netft(nf) = &plan.sensor else {
+        return run_admittance_loop(plan, stop);
+    };
+    let driver = open_netft_driver(nf)?;
     let quit = AtomicBool::new(false);
     std::thread::scope(|scope| {
         let sensor = scope.spawn(|| {
             // the sensor's thread runs at the admittance's real-time priority (a starved
             // driver loses records and lets the wrench go stale: the soak on a loaded machine
             // showed both); the policy is per thread, so it is set here
-            prepare_rt(
-                &config.admittance.rt.loop_config(config.admittance.rate_hz),
-                "admittance: Net F/T thread",
-            )?;
-            crate::link::run_netft_driver(config, driver, &quit)
+            prepare_rt(&plan.admittance.rt, "admittance: Net F/T thread")?;
+            run_netft_driver(&plan.name, nf, driver, &quit)
         });
-        let result = run_admittance_loop(config_path, config, stop);
+        let result = run_admittance_loop(plan, stop);
         quit.store(true, Ordering::Relaxed);
         match sensor.join() {
             Ok(Ok(st)) => tracing::info!(
@@ -48,88 +56,119 @@ pub fn run_admittance(
     })
 }
 
-fn run_admittance_loop(
-    config_path: &str,
-    config: &CellConfig,
-    stop: &AtomicBool,
-) -> Result<(), RuntimeError> {
-    let chain = load_chain(config_path, config)?;
-    let n = chain.dof();
-    let pipeline = WrenchPipeline::new(load_wrench(config_path, config)?);
-    let mut core = tri!(
-        AdmittanceCore::new(
-            &chain,
-            &config.admittance.law,
-            pipeline,
-            config.admittance.wrench_timeout_s,
-        ),
-        "admittance"
-    );
-    if config.admittance.tare_at_start {
-        tri!(core.tare_at_start(), "admittance");
+/// The admittance's pace: its own periodic loop, or the servo's state events in lockstep (an
+/// admittance cycle on every `ratio`-th servo cycle, each state once, and only the F/T samples
+/// of cycles up to it).
+// one value per process, made once
+#[allow(clippy::large_enum_variant)]
+enum Pace {
+    Periodic(rt::PeriodicLoop),
+    Lockstep {
+        state_event: bus::Listener,
+        ratio: u64,
+    },
+}
+
+struct StateFeed {
+    pace: Pace,
+    last_state: Option<u64>,
+}
+
+impl StateFeed {
+    /// The robot state to run this cycle on, waiting as the pace says.
+    fn next(&mut self, states: &mut bus::Subscriber<RobotState>) -> Option<RobotState> {
+        match &mut self.pace {
+            Pace::Periodic(lp) => {
+                lp.wait();
+                states.latest().ok().flatten()
+            }
+            Pace::Lockstep { state_event, ratio } => {
+                let _ = state_event.wait(LOCKSTEP_TIMEOUT);
+                let mut newest = None;
+                let _ = states.for_each(|s| {
+                    if s.header.sequence.is_multiple_of(*ratio) {
+                        newest = Some(*s);
+                    }
+                });
+                newest.filter(|s| Some(s.header.sequence) != self.last_state)
+            }
+        }
     }
-    let cell = tri!(
-        Cell::open(&config.cell.name, Process::Admittance),
-        "admittance"
-    );
-    let mut states = tri!(cell.subscriber::<RobotState>(), "admittance");
-    let mut ft = tri!(cell.subscriber::<FtSample>(), "admittance");
-    let mut goals = tri!(cell.subscriber::<Goal>(), "admittance");
-    let mut gains = tri!(cell.subscriber::<AdmittanceGains>(), "admittance");
-    let mut operator = tri!(cell.subscriber::<OperatorCommand>(), "admittance");
-    let mut references = tri!(cell.publisher::<CompliantReference>(), "admittance");
-    let mut wrenches = tri!(cell.publisher::<WrenchState>(), "admittance");
-    let mut energies = tri!(cell.publisher::<AdmittanceEnergy>(), "admittance");
+
+    /// Whether the F/T sample `s` belongs to the cycle of `state`.
+    fn admits(&self, s: &FtSample, state: &RobotState) -> bool {
+        match self.pace {
+            Pace::Periodic(_) => true,
+            Pace::Lockstep { .. } => s.header.sequence <= state.header.sequence,
+        }
+    }
+
+    /// The cycle is over: its statistics.
+    fn cycle_done(&mut self) -> CycleStats {
+        match &mut self.pace {
+            Pace::Periodic(lp) => {
+                lp.cycle_done();
+                cycle_stats(&lp.stats().snapshot())
+            }
+            Pace::Lockstep { .. } => CycleStats::default(),
+        }
+    }
+}
+
+fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
+    let ap = &plan.admittance;
+    let chain = &plan.chain;
+    let n = chain.dof();
+    let core_error = |source| ProcessError::Core {
+        process: Process::Admittance,
+        source,
+    };
+    let mut core = AdmittanceCore::new(
+        chain,
+        &ap.law,
+        WrenchPipeline::new(ap.wrench.clone()),
+        ap.wrench_timeout_s,
+    )
+    .map_err(|e| core_error(CoreError::Admittance(e)))?;
+    if ap.tare_at_start {
+        core.tare_at_start()
+            .map_err(|e| core_error(CoreError::Tare(e)))?;
+    }
+    let p = Process::Admittance;
+    let cell = Cell::open(&plan.name, p).on_bus(p)?;
+    let mut states = cell.subscriber::<RobotState>().on_bus(p)?;
+    let mut ft = cell.subscriber::<FtSample>().on_bus(p)?;
+    let mut goals = cell.subscriber::<Goal>().on_bus(p)?;
+    let mut gains = cell.subscriber::<AdmittanceGains>().on_bus(p)?;
+    let mut operator = cell.subscriber::<OperatorCommand>().on_bus(p)?;
+    let mut references = cell.publisher::<CompliantReference>().on_bus(p)?;
+    let mut wrenches = cell.publisher::<WrenchState>().on_bus(p)?;
+    let mut energies = cell.publisher::<AdmittanceEnergy>().on_bus(p)?;
     let started_ns = bus::monotonic_ns();
-    let goal_limits = config.supervisor.goal_limits();
-    let running_law = config.admittance.law.clone();
-    let mut beat = Beat::new(&cell, Process::Admittance)?;
-    let lockstep = config.cell.lockstep;
-    let period_ns = (1e9 / config.admittance.rate_hz).round() as u64;
-    let dt = period_ns as f64 * 1e-9;
-    let horizon_ns = (config.admittance.reference_horizon_s * 1e9).round() as u64;
-    let mut lp = if lockstep {
-        None
-    } else {
-        prepare_rt(
-            &config.admittance.rt.loop_config(config.admittance.rate_hz),
-            "admittance",
-        )?;
-        Some(tri!(rt::PeriodicLoop::new(period_ns), "admittance"))
+    let goal_limits = ap.goal_limits;
+    let running_law = ap.law.clone();
+    let mut beat = Beat::new(&cell, p)?;
+    let dt = ap.period_ns as f64 * 1e-9;
+    let mut pace = StateFeed {
+        pace: if plan.robot.is_lockstep() {
+            Pace::Lockstep {
+                state_event: cell.listener("state").on_bus(p)?,
+                ratio: ap.servo_ratio,
+            }
+        } else {
+            prepare_rt(&ap.rt, "admittance")?;
+            Pace::Periodic(periodic_loop(ap.period_ns, "admittance")?)
+        },
+        last_state: None,
     };
-    let state_event = if lockstep {
-        Some(tri!(cell.listener("state"), "admittance"))
-    } else {
-        None
-    };
-    let reference_ready = tri!(cell.notifier("reference"), "admittance");
+    let reference_ready = cell.notifier("reference").on_bus(p)?;
     let mut samples: Vec<RawSample> = Vec::with_capacity(64);
     let mut last_seq: Option<u64> = None;
-    let mut last_state: Option<u64> = None;
     let mut pending_goal: Option<Goal> = None;
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    tracing::info!(
-        "admittance: {:?} at {} Hz",
-        config.admittance.law,
-        config.admittance.rate_hz
-    );
-    let ratio = (config.servo.rate_hz / config.admittance.rate_hz)
-        .round()
-        .max(1.0) as u64;
+    tracing::info!("admittance: {:?} at {} Hz", ap.law, ap.rate_hz);
     while !stop.load(Ordering::Relaxed) {
-        let state = if let Some(lp) = &mut lp {
-            lp.wait();
-            states.latest().ok().flatten()
-        } else {
-            let _ = state_event.as_ref().map(|l| l.wait(LOCKSTEP_TIMEOUT));
-            let mut newest = None;
-            let _ = states.for_each(|s| {
-                if s.header.sequence.is_multiple_of(ratio) {
-                    newest = Some(*s);
-                }
-            });
-            newest.filter(|s| Some(s.header.sequence) != last_state)
-        };
+        let state = pace.next(&mut states);
         let Some(state) = state else {
             beat.send(Heartbeat::STARTING, CycleStats::default(), false);
             continue;
@@ -138,7 +177,7 @@ fn run_admittance_loop(
             beat.send(Heartbeat::HOLDING, CycleStats::default(), false);
             continue;
         }
-        last_state = Some(state.header.sequence);
+        pace.last_state = Some(state.header.sequence);
         // goals: validated by the core; a refused one leaves the goal in effect. Before the first
         // cycle there is no goal yet (it starts at the measured pose): a goal already waiting
         // (the topic's history, for a restarted admittance) is kept for after it
@@ -149,7 +188,7 @@ fn run_admittance_loop(
             // within the supervisor's workspace and speeds: refused outside, slowed down
             // when too fast
             let result = if g.kind == Goal::KIND_TARGET {
-                goal.move_to_within(&pose_of(&g.x), g.duration_s, &goal_limits)
+                goal.move_to_within(&dual_quat_of(&g.x), g.duration_s, &goal_limits)
                     .map(|used| {
                         if used > g.duration_s {
                             tracing::warn!(
@@ -161,9 +200,9 @@ fn run_admittance_loop(
                     })
             } else {
                 goal.set_sample_within(
-                    &pose_of(&g.x),
-                    &pose_of(&g.dx),
-                    &pose_of(&g.ddx),
+                    &dual_quat_of(&g.x),
+                    &dual_quat_of(&g.dx),
+                    &dual_quat_of(&g.ddx),
                     &goal_limits,
                 )
             };
@@ -202,7 +241,7 @@ fn run_admittance_loop(
             // a sample the sensor flagged (Net F/T status) is not passed on
             if samples.len() < samples.capacity()
                 && s.header.is_valid()
-                && (!lockstep || s.header.sequence <= state.header.sequence)
+                && pace.admits(s, &state)
                 && last_seq.is_none_or(|l| s.sensor_sequence > l)
             {
                 samples.push(RawSample {
@@ -234,7 +273,7 @@ fn run_admittance_loop(
             x: vec8_of(&out.reference.x.dual_quat()),
             dx: vec8_of(&out.reference.dx),
             ddx: vec8_of(&out.reference.ddx),
-            valid_for_ns: horizon_ns,
+            valid_for_ns: ap.reference_horizon_ns,
             goal: vec8_of(&out.desired.x.dual_quat()),
             wrench_sequence: last_seq.unwrap_or(0),
         };
@@ -265,13 +304,7 @@ fn run_admittance_loop(
         if e.all_finite() {
             let _ = energies.publish(&e);
         }
-        let stats = match &mut lp {
-            Some(lp) => {
-                lp.cycle_done();
-                cycle_stats(&lp.stats().snapshot())
-            }
-            None => CycleStats::default(),
-        };
+        let stats = pace.cycle_done();
         beat.send(
             if out.valid {
                 Heartbeat::RUNNING
@@ -300,11 +333,8 @@ fn wrench_error_code(e: wrench::WrenchStepError) -> u32 {
 }
 
 /// The gain set of a message, as the running law's kind (another law is refused).
-fn gains_of(
-    g: &AdmittanceGains,
-    running: &crate::admittance::AdmittanceLaw,
-) -> Result<crate::admittance::AdmittanceLaw, String> {
-    use crate::admittance::AdmittanceLaw as L;
+fn gains_of(g: &AdmittanceGains, running: &AdmittanceLaw) -> Result<AdmittanceLaw, String> {
+    use AdmittanceLaw as L;
     let rot = [g.stiffness[0], g.stiffness[1], g.stiffness[2]];
     let trans = [g.stiffness[3], g.stiffness[4], g.stiffness[5]];
     let law = match (g.law, running) {

@@ -1,80 +1,42 @@
-//! The supervisor process.
+//! The supervisor process: the safety policy of [`crate::supervisor`] over the cell's topics
+//! (`docs/safety.md`): each cycle what every watched topic said goes to the core, and its verdict
+//! goes out as the servo's command and the cell's status.
 
-use super::shell::{Beat, cycle_stats};
-#[allow(clippy::wildcard_imports)]
-use super::*;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The supervisor process: the safety policy of [`crate::supervisor`] over the cell's topics
-/// (`docs/safety.md`).
-pub fn run_supervisor(
-    config_path: &str,
-    config: &CellConfig,
-    stop: &AtomicBool,
-) -> Result<(), RuntimeError> {
-    use crate::supervisor::Watched;
-    let chain = load_chain(config_path, config)?;
-    let sup = &config.supervisor;
-    let n = chain.dof();
-    if !sup.joint_torque.is_empty() && sup.joint_torque.len() != n {
-        return Err(RuntimeError(format!(
-            "{config_path}: supervisor.joint_torque has {} values; {} has {n} joints",
-            sup.joint_torque.len(),
-            chain.name()
-        )));
-    }
-    let limits = crate::supervisor::Limits {
-        joint_position: chain
-            .active_limits()
-            .map(|l| {
-                (
-                    l.position_min + sup.joint_margin,
-                    l.position_max - sup.joint_margin,
-                )
-            })
-            .collect(),
-        joint_speed: vec![sup.joint_speed; n],
-        joint_torque: sup.joint_torque.clone(),
-        workspace: [
-            (sup.workspace[0], sup.workspace[1]),
-            (sup.workspace[2], sup.workspace[3]),
-            (sup.workspace[4], sup.workspace[5]),
-        ],
-        cartesian_speed: (sup.linear_speed, sup.angular_speed),
-        deviation: (sup.deviation, sup.deviation_angle),
-        force: sup.force,
-        moment: sup.moment,
-        wrench_rate: (sup.force_rate, sup.moment_rate),
-        passivity: (sup.passivity_window_s, sup.passivity_threshold_j),
-    };
-    let deadline = config.supervisor.heartbeat_deadline_s;
-    let mut required = vec![
-        (crate::supervisor::Process::Servo, deadline),
-        (crate::supervisor::Process::Admittance, deadline),
-    ];
-    if config.cell.simulated {
-        required.push((crate::supervisor::Process::Sim, deadline));
-    }
-    let mut core = SupervisorCore::new(&required)
-        .with_limits(limits)
-        .with_reactions(sup.reactions);
-    let cell = tri!(
-        Cell::open(&config.cell.name, Process::Supervisor),
-        "supervisor"
-    );
-    let mut beats = tri!(cell.subscriber::<Heartbeat>(), "supervisor");
-    let mut states = tri!(cell.subscriber::<RobotState>(), "supervisor");
-    let mut references = tri!(cell.subscriber::<CompliantReference>(), "supervisor");
-    let mut wrenches = tri!(cell.subscriber::<WrenchState>(), "supervisor");
-    let mut raw = tri!(cell.subscriber::<FtSample>(), "supervisor");
-    let mut energies = tri!(cell.subscriber::<AdmittanceEnergy>(), "supervisor");
-    let mut operator = tri!(cell.subscriber::<OperatorCommand>(), "supervisor");
-    let mut commands = tri!(cell.publisher::<SupervisorCommand>(), "supervisor");
-    let mut status = tri!(cell.publisher::<CellStatus>(), "supervisor");
-    let mut beat = Beat::new(&cell, Process::Supervisor)?;
-    let period_ns = (1e9 / config.supervisor.rate_hz).round() as u64;
-    let servo_period = 1.0 / config.servo.rate_hz;
-    let topic_deadline = sup.topic_deadline_s;
-    let mut lp = tri!(rt::PeriodicLoop::new(period_ns), "supervisor");
+use bus::{
+    AdmittanceEnergy, Cell, CellStatus, CompliantReference, CycleStats, FtSample, Heartbeat,
+    OperatorCommand, Process, RobotState, SupervisorCommand, WrenchState,
+};
+use dq::UnitDualQuat;
+
+use super::{ProcessError, dual_quat_of, rotation_angle};
+use crate::plan::Plan;
+use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop};
+use crate::supervisor::{HoldReason, SupervisorCore, Verdict, Watched};
+
+/// The supervisor process of `plan`, until `stop`.
+pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
+    let sp = &plan.supervisor;
+    let n = plan.chain.dof();
+    let mut core = SupervisorCore::new(&sp.required)
+        .with_limits(sp.limits.clone())
+        .with_reactions(sp.reactions);
+    let p = Process::Supervisor;
+    let cell = Cell::open(&plan.name, p).on_bus(p)?;
+    let mut beats = cell.subscriber::<Heartbeat>().on_bus(p)?;
+    let mut states = cell.subscriber::<RobotState>().on_bus(p)?;
+    let mut references = cell.subscriber::<CompliantReference>().on_bus(p)?;
+    let mut wrenches = cell.subscriber::<WrenchState>().on_bus(p)?;
+    let mut raw = cell.subscriber::<FtSample>().on_bus(p)?;
+    let mut energies = cell.subscriber::<AdmittanceEnergy>().on_bus(p)?;
+    let mut operator = cell.subscriber::<OperatorCommand>().on_bus(p)?;
+    let mut commands = cell.publisher::<SupervisorCommand>().on_bus(p)?;
+    let mut status = cell.publisher::<CellStatus>().on_bus(p)?;
+    let mut beat = Beat::new(&cell, p)?;
+    let servo_period = sp.servo_period_s;
+    let topic_deadline = sp.topic_deadline_s;
+    let mut lp = periodic_loop(sp.period_ns, "supervisor")?;
     let origin = std::time::Instant::now();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     let mut last_text = String::new();
@@ -116,7 +78,7 @@ pub fn run_supervisor(
         {
             seen_ns[0] = Some(s.header.timestamp_ns);
             if s.mode != RobotState::STARTING {
-                let x = UnitDualQuat::new_unchecked(pose_of(&s.pose));
+                let x = UnitDualQuat::new_unchecked(dual_quat_of(&s.pose));
                 let p = x.translation();
                 core.check_state(&s.q[..n], &s.qd[..n], &s.tau[..n], &[p[0], p[1], p[2]]);
                 if let Some((k0, x0)) = prev_state
@@ -142,8 +104,8 @@ pub fn run_supervisor(
         } else if let Some(r) = newest_ref {
             seen_ns[1] = Some(r.header.timestamp_ns);
             if r.header.is_valid() {
-                let x_c = UnitDualQuat::new_unchecked(pose_of(&r.x));
-                let x_d = UnitDualQuat::new_unchecked(pose_of(&r.goal));
+                let x_c = UnitDualQuat::new_unchecked(dual_quat_of(&r.x));
+                let x_d = UnitDualQuat::new_unchecked(dual_quat_of(&r.goal));
                 core.check_deviation(
                     (x_c.translation() - x_d.translation()).norm(),
                     rotation_angle(&x_c, &x_d),
