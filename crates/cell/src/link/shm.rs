@@ -52,6 +52,7 @@ pub struct PeriodicLink {
     lp: rt::PeriodicLoop,
     trace: Option<(std::ffi::OsString, rt::WakeTrace)>,
     measured: bool,
+    may_command: bool,
 }
 
 impl PeriodicLink {
@@ -77,6 +78,7 @@ impl PeriodicLink {
             lp,
             trace,
             measured: false,
+            may_command: false,
         })
     }
 }
@@ -91,17 +93,19 @@ impl RobotLink for PeriodicLink {
         if let Some((_, t)) = &mut self.trace {
             t.record(&wake);
         }
-        Ok(match self.measurements.latest() {
+        let got = match self.measurements.latest() {
             Ok(Some(m)) => {
                 self.measured = true;
                 checked(&m, self.n)
             }
             _ => Received::Nothing,
-        })
+        };
+        self.may_command = matches!(got, Received::Measurement(m) if m.may_command);
+        Ok(got)
     }
 
     fn answer(&mut self, command: Option<&JointCommand>) -> Result<(), LinkError> {
-        if let Some(c) = command {
+        if let Some(c) = command.filter(|_| self.may_command) {
             // a lost command is a cycle the simulator holds its last one: not a reason to stop
             let _ = self.commands.publish(c);
         }
@@ -147,6 +151,7 @@ pub struct LockstepLink {
     command_ready: bus::Notifier,
     last_k: Option<u64>,
     last_command: Option<JointCommand>,
+    may_command: bool,
 }
 
 impl LockstepLink {
@@ -160,6 +165,7 @@ impl LockstepLink {
             command_ready: cell.notifier("command").on_bus(Process::Servo)?,
             last_k: None,
             last_command: None,
+            may_command: false,
         })
     }
 }
@@ -178,21 +184,25 @@ impl RobotLink for LockstepLink {
         };
         if let Some(c) = &self.last_command
             && Some(m.header.sequence) == self.last_k
+            && c.header.sequence == m.header.sequence
         {
-            // the simulator says cycle k again: it missed our command; send it again
+            // the simulator says cycle k again after we answered it: it missed our command;
+            // send it again (a cycle we did not answer, such as one the arm would not take
+            // commands in, is handed on again)
             let _ = self.commands.publish(c);
             let _ = self.command_ready.notify();
             return Ok(Received::Nothing);
         }
         let got = checked(&m, self.n);
-        if matches!(got, Received::Measurement(_)) {
-            self.last_k = Some(m.header.sequence);
+        if let Received::Measurement(m) = &got {
+            self.last_k = Some(m.joints.header.sequence);
         }
+        self.may_command = matches!(got, Received::Measurement(m) if m.may_command);
         Ok(got)
     }
 
     fn answer(&mut self, command: Option<&JointCommand>) -> Result<(), LinkError> {
-        if let Some(c) = command {
+        if let Some(c) = command.filter(|_| self.may_command) {
             let _ = self.commands.publish(c);
             let _ = self.command_ready.notify();
             self.last_command = Some(*c);
