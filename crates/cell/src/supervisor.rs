@@ -817,6 +817,10 @@ impl SupervisorCore {
     }
 }
 
+mod observe;
+
+pub use observe::{Observer, SequenceGaps, rotation_angle};
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]

@@ -39,7 +39,7 @@ pub use servo::run_servo;
 pub use sim::{RESUME_WAIT, run_sim};
 pub use supervisor::run_supervisor;
 
-use dq::{DualQuat, UnitDualQuat, Vec8};
+use dq::{DualQuat, Vec8};
 
 fn dual_quat_of(v: &[f64; 8]) -> DualQuat {
     DualQuat::from_vec8(&Vec8::from_column_slice(v))
@@ -48,11 +48,4 @@ fn dual_quat_of(v: &[f64; 8]) -> DualQuat {
 fn vec8_of(x: &DualQuat) -> [f64; 8] {
     let v = x.vec8();
     core::array::from_fn(|k| v[k])
-}
-
-/// The angle (rad) of the rotation from `a` to `b`, the double cover folded (`r` and `-r`
-/// are one rotation).
-fn rotation_angle(a: &UnitDualQuat, b: &UnitDualQuat) -> f64 {
-    let phi = (a.rotation().inverse() * b.rotation()).angle();
-    phi.min(2.0 * core::f64::consts::PI - phi).abs()
 }

@@ -10,10 +10,10 @@ use bus::{
 };
 use dq::UnitDualQuat;
 
-use super::{ProcessError, dual_quat_of, rotation_angle};
+use super::{ProcessError, dual_quat_of};
 use crate::plan::Plan;
 use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop};
-use crate::supervisor::{HoldReason, SupervisorCore, Verdict, Watched};
+use crate::supervisor::{HoldReason, Observer, SupervisorCore, Verdict, Watched};
 
 /// The supervisor process of `plan`, until `stop`.
 pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
@@ -34,16 +34,12 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let mut commands = cell.publisher::<SupervisorCommand>().on_bus(p)?;
     let mut status = cell.publisher::<CellStatus>().on_bus(p)?;
     let mut beat = Beat::new(&cell, p)?;
-    let servo_period = sp.servo_period_s;
     let topic_deadline = sp.topic_deadline_s;
     let mut lp = periodic_loop(sp.period_ns, "supervisor")?;
     let origin = std::time::Instant::now();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
+    let mut observe = Observer::new(sp.servo_period_s);
     let mut last_text = String::new();
-    let mut prev_state: Option<(u64, UnitDualQuat)> = None;
-    let mut prev_wrench: Option<(u64, [f64; 6])> = None;
-    let mut refused_before: Option<(u64, u32)> = None;
-    let mut last_raw: Option<u64> = None;
     // the newest timestamp of each watched topic, once it has spoken
     let mut seen_ns: [Option<u64>; 5] = [None; 5];
     while !stop.load(Ordering::Relaxed) {
@@ -79,17 +75,12 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             seen_ns[0] = Some(s.header.timestamp_ns);
             if s.mode != RobotState::STARTING {
                 let x = UnitDualQuat::new_unchecked(dual_quat_of(&s.pose));
-                let p = x.translation();
-                core.check_state(&s.q[..n], &s.qd[..n], &s.tau[..n], &[p[0], p[1], p[2]]);
-                if let Some((k0, x0)) = prev_state
-                    && s.header.sequence > k0
-                {
-                    let dt = (s.header.sequence - k0) as f64 * servo_period;
-                    let v = (p - x0.translation()).norm() / dt;
-                    let w = rotation_angle(&x0, &x) / dt;
-                    core.check_cartesian_speed(v, w);
-                }
-                prev_state = Some((s.header.sequence, x));
+                observe.state(
+                    &mut core,
+                    s.header.sequence,
+                    (&s.q[..n], &s.qd[..n], &s.tau[..n]),
+                    &x,
+                );
             }
         }
         // the reference: finite, and how far the admittance has bent x_d
@@ -106,10 +97,7 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             if r.header.is_valid() {
                 let x_c = UnitDualQuat::new_unchecked(dual_quat_of(&r.x));
                 let x_d = UnitDualQuat::new_unchecked(dual_quat_of(&r.goal));
-                core.check_deviation(
-                    (x_c.translation() - x_d.translation()).norm(),
-                    rotation_angle(&x_c, &x_d),
-                );
+                observe.reference(&mut core, &x_c, &x_d);
             }
         }
         // the wrench: magnitude, rate against the last cycle's, samples the pipeline refused
@@ -123,55 +111,25 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             core.not_finite(Watched::Wrench as u32);
         } else if let Some(w) = newest_wrench {
             seen_ns[2] = Some(w.header.timestamp_ns);
-            // refused samples since the last cycle; a non-finite one is a broken sensor
-            let (delta, nan) = refused_before.map_or((0, 0), |(b, nb)| {
-                (
-                    w.invalid_samples.saturating_sub(b),
-                    w.not_finite_samples.saturating_sub(nb),
-                )
-            });
-            if nan > 0 {
-                core.not_finite(Watched::RawWrench as u32);
-            }
-            core.refused_samples(delta);
-            refused_before = Some((w.invalid_samples, w.not_finite_samples));
-            if w.header.is_valid() {
-                core.check_wrench(&w.compensated);
-                if let Some((k0, w0)) = prev_wrench
-                    && w.header.sequence > k0
-                {
-                    let dt = (w.header.sequence - k0) as f64 * servo_period;
-                    core.check_wrench_rate(&w0, &w.compensated, dt);
-                }
-                prev_wrench = Some((w.header.sequence, w.compensated));
-            }
+            observe.wrench(
+                &mut core,
+                w.header.sequence,
+                w.header.is_valid(),
+                &w.compensated,
+                (w.invalid_samples, w.not_finite_samples),
+            );
         }
         // the raw samples: finite, and whether the sensor's sequence skipped
         // (a full buffer may have overflowed: the gap to the previous cycle's last sample is then
         // the supervisor's own loss, not the sensor's, and is not counted)
         let mut finite = true;
-        let mut missing = 0;
-        let mut boundary = 0;
-        let mut batch = 0usize;
-        let previous = last_raw;
+        observe.raw.begin();
         let _ = raw.for_each(|s| {
             finite &= s.all_finite();
             seen_ns[3] = Some(s.header.timestamp_ns);
-            if let Some(l) = last_raw
-                && s.sensor_sequence > l + 1
-            {
-                if batch == 0 && previous == Some(l) {
-                    boundary = s.sensor_sequence - l - 1;
-                } else {
-                    missing += s.sensor_sequence - l - 1;
-                }
-            }
-            batch += 1;
-            last_raw = Some(s.sensor_sequence);
+            observe.raw.sample(s.sensor_sequence);
         });
-        if batch < <FtSample as bus::Topic>::SETTINGS.buffer {
-            missing += boundary;
-        }
+        let missing = observe.raw.end(<FtSample as bus::Topic>::SETTINGS.buffer);
         if !finite {
             core.not_finite(Watched::RawWrench as u32);
         }
