@@ -8,10 +8,6 @@
 mod admittance_cmd;
 mod attach;
 mod experiment_cmd;
-mod experiment_e8;
-mod experiment_joint;
-mod experiment_runs;
-mod experiment_task;
 mod fs_source;
 mod model_cmd;
 mod tool_identify_cmd;

@@ -21,42 +21,13 @@ use dq::PureDualQuat;
 use model::dynamics::{gravity, mass_matrix_condition_number};
 use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
-use sim::{Integrator, TorqueArm, TorqueArmParams};
 
-use crate::CliError;
-use crate::experiment_cmd::{
-    Curves, ExperimentArgs, as_series, load_chain, with_motor_inertia_scaled, write,
+use crate::Error;
+use crate::setup::{
+    Curves, Run, as_series, draws_summary, load_chain, median, plant_arm, thirty_runs,
+    with_motor_inertia_scaled, write,
 };
-use crate::experiment_runs::{Run, draws_summary, median, thirty_runs};
 use plot::{box_plot, line_plot};
-
-/// The viscous friction of the simulated arm's joints (N m s/rad), which the controllers' models
-/// do not have. The thesis gives none for the LWR4+; these are of the order identified for the
-/// LWR's joints in the literature (heavier proximal drives, lighter wrist ones), and their role
-/// here is the real arm's: without any friction, the task-space laws of E5 and E6, which do not
-/// act on the arm's self-motion, let it drift and grow until the joints spin (seen: joints 1 and
-/// 5 turning at 7 rad/s after 40 s of TPID), which does not happen on a real arm.
-pub(crate) const PLANT_FRICTION: [f64; 7] = [0.5, 0.5, 0.3, 0.3, 0.2, 0.1, 0.1];
-
-/// The simulated arm of E4-E6 at rest at `q0`: `plant` with its motor inertias and
-/// [`PLANT_FRICTION`], semi-implicit Euler (5.1); and its joints' torque limits, at which the
-/// commands are clamped.
-pub(crate) fn plant_arm(
-    plant: &SerialChain,
-    q0: &[f64],
-) -> Result<(TorqueArm, Vec<f64>), CliError> {
-    let arm = TorqueArm::new(
-        plant,
-        TorqueArmParams {
-            motor_inertia: MotorInertia::Include,
-            friction: PLANT_FRICTION.to_vec(),
-            integrator: Integrator::SemiImplicitEuler,
-        },
-        q0,
-    )
-    .map_err(|e| CliError::Input(e.to_string()))?;
-    Ok((arm, plant.active_limits().map(|l| l.torque).collect()))
-}
 
 /// The control period of 5.3 (s).
 const T: f64 = 2e-3;
@@ -143,12 +114,12 @@ enum Law {
     Acd(Box<Adaptive>),
 }
 
-fn bad(e: control::ParamError) -> CliError {
-    CliError::Input(e.to_string())
+fn bad(e: control::ParamError) -> Error {
+    Error::Input(e.to_string())
 }
 
 impl Law {
-    fn new(name: &str, model: &SerialChain) -> Result<Law, CliError> {
+    fn new(name: &str, model: &SerialChain) -> Result<Law, Error> {
         let n = model.dof();
         let gains = JointGains::uniform(n, KP, KD, KI, 1.0);
         Ok(match name {
@@ -223,7 +194,7 @@ fn run_one(
     run: &Run,
     duration: f64,
     mut trace: Option<&mut Trace>,
-) -> Result<Metrics, CliError> {
+) -> Result<Metrics, Error> {
     let n = model.dof();
     let mut law = Law::new(law_name, model)?;
     let mut filter = JointFilter::new(n, 0.3).map_err(bad)?;
@@ -270,7 +241,7 @@ fn run_one(
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(out);
-        let g = gravity(model, &mut data, &q_hat).map_err(|e| CliError::Input(e.to_string()))?;
+        let g = gravity(model, &mut data, &q_hat).map_err(|e| Error::Input(e.to_string()))?;
         let u: f64 = (0..n).map(|i| (tau[i] - g[i]).powi(2)).sum::<f64>().sqrt();
         u2 += u * u * T;
         u_max = u_max.max(u);
@@ -304,7 +275,7 @@ fn run_one(
         {
             tr.error.push((t, err));
             let c = mass_matrix_condition_number(model, &mut data, &q, MotorInertia::Exclude)
-                .map_err(|e| CliError::Input(e.to_string()))?;
+                .map_err(|e| Error::Input(e.to_string()))?;
             tr.cond_m.push((t, c));
             if cond_md.is_finite() {
                 tr.cond_md.push((t, cond_md));
@@ -341,7 +312,7 @@ fn study(
     runs: &[Run],
     scale: f64,
     mut trace: Option<&mut [Trace; 3]>,
-) -> Result<[Vec<Metrics>; 3], CliError> {
+) -> Result<[Vec<Metrics>; 3], Error> {
     let plant = with_motor_inertia_scaled(model, scale)?;
     let mut out: [Vec<Metrics>; 3] = Default::default();
     for (r, run) in runs.iter().enumerate() {
@@ -414,8 +385,8 @@ fn summarize(metrics: &[Vec<Metrics>; 3]) -> Value {
 const MM_SCALES: [f64; 3] = [0.5, 2.0, 4.0];
 
 /// Runs E4.
-pub(crate) fn e4(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
-    let model = load_chain(&args.robots, "lwr4plus.toml")?;
+pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+    let model = load_chain(robots, "lwr4plus.toml")?;
     let runs = thirty_runs(&model)?;
     let mut traces: [Trace; 3] = Default::default();
     let nominal = study(&model, &runs, 1.0, Some(&mut traces))?;
@@ -654,7 +625,7 @@ mod tests {
     fn idfl_lags_pid_and_acd_agree_and_acd_conditions_better_at_every_step() {
         let model = lwr();
         let plant = with_motor_inertia_scaled(&model, 1.0).unwrap();
-        let q0 = crate::experiment_runs::INITIAL_CONFIGURATIONS[1];
+        let q0 = crate::setup::INITIAL_CONFIGURATIONS[1];
         let offset = [0.3, -0.2, 0.2, 0.3, -0.3, 0.4, 0.5];
         let run = &Run {
             start_index: 1,

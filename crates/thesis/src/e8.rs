@@ -28,11 +28,11 @@ use dq::{PureDualQuat, UnitDualQuat, Vec3, Vec6};
 use model::{ChainData, SerialChain};
 use serde_json::{Value, json};
 
-use crate::CliError;
-use crate::experiment_cmd::{
-    Curves, ExperimentArgs, as_series, load_chain, num, rot_z_half, write,
+use crate::Error;
+use crate::setup::{
+    Curves, INITIAL_CONFIGURATIONS, as_series, load_chain, median, num, rot_z_half, thirty_runs,
+    write,
 };
-use crate::experiment_runs::{INITIAL_CONFIGURATIONS, median, thirty_runs};
 use plot::line_plot;
 
 /// The sample period of every E8 simulation (s): the thesis's 1 kHz.
@@ -105,8 +105,8 @@ pub(crate) const NON_ISOTROPIC: Impedance = Impedance {
     k_p: [95.0, 95.0, 100.0],
 };
 
-fn bad(e: control::ParamError) -> CliError {
-    CliError::Input(e.to_string())
+fn bad(e: control::ParamError) -> Error {
+    Error::Input(e.to_string())
 }
 
 /// One of the two laws with its state.
@@ -116,7 +116,7 @@ enum Law {
 }
 
 impl Law {
-    fn new(kind: LawKind, imp: &Impedance) -> Result<Law, CliError> {
+    fn new(kind: LawKind, imp: &Impedance) -> Result<Law, Error> {
         let inertia = Spd6::diagonal(imp.inertia).map_err(bad)?;
         let damping = Spd6::diagonal(imp.damping).map_err(bad)?;
         let stiffness_rotation = Spd3::diagonal(imp.k_phi).map_err(bad)?;
@@ -311,7 +311,7 @@ impl Trace {
 /// generation (4.3)-(4.5), the second-order kinematic controller (4.37) on the commanded joint
 /// state, its output integrated twice (Newton's first-order approximation) with the joint
 /// speeds saturated at [`JOINT_SPEED_CLAMP`], the position-actuated arm moved to the command.
-pub(crate) fn simulate(s: &Setup) -> Result<Trace, CliError> {
+pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
     let chain = s.chain;
     let n = chain.dof();
     let steps = (s.seconds / s.dt).round() as usize;
@@ -329,12 +329,12 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, CliError> {
     )
     .map_err(bad)?;
     let mut arm = sim::PositionArm::new(chain, sim::PositionArmParams { lag: 0.0 }, s.q0)
-        .map_err(|e| CliError::Input(e.to_string()))?;
+        .map_err(|e| Error::Input(e.to_string()))?;
     let mut data = ChainData::new(chain);
     let fk = |data: &mut ChainData, q: &[f64]| {
         model::kinematics::forward_kinematics(chain, data, q)
             .copied()
-            .map_err(|e| CliError::Input(e.to_string()))
+            .map_err(|e| Error::Input(e.to_string()))
     };
     let x0 = fk(&mut data, s.q0)?;
     let desired = PoseTrajectory::at_rest(x0 * s.x_cd0);
@@ -386,10 +386,10 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, CliError> {
                 },
                 s.dt,
             )
-            .map_err(|e| CliError::Input(format!("E8 admittance at t = {t}: {e}")))?;
+            .map_err(|e| Error::Input(format!("E8 admittance at t = {t}: {e}")))?;
         let qdd = inner
             .step(chain, &q_cmd, &qd_cmd, &compliant, s.dt)
-            .map_err(|e| CliError::Input(format!("E8 inner loop at t = {t}: {e}")))?;
+            .map_err(|e| Error::Input(format!("E8 inner loop at t = {t}: {e}")))?;
         let u = qdd.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut saturated = false;
         for i in 0..n {
@@ -401,7 +401,7 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, CliError> {
         }
         saturated_steps += usize::from(saturated);
         arm.step(&q_cmd, s.dt)
-            .map_err(|e| CliError::Input(e.to_string()))?;
+            .map_err(|e| Error::Input(e.to_string()))?;
         for (i, &qi) in arm.q().iter().enumerate() {
             tr.max_joint_motion = tr.max_joint_motion.max((qi - s.q0[i]).abs());
             tr.beyond_joint_limits |= qi < limits[i].0 || qi > limits[i].1;
@@ -457,16 +457,16 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, CliError> {
 }
 
 /// Runs `jobs` on up to two threads (the machine is shared), keeping their order.
-fn run_all<T: Send, F: Fn(usize) -> Result<T, CliError> + Sync>(
+fn run_all<T: Send, F: Fn(usize) -> Result<T, Error> + Sync>(
     count: usize,
     job: F,
-) -> Result<Vec<T>, CliError> {
+) -> Result<Vec<T>, Error> {
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
         .clamp(1, 2);
     let job = &job;
-    let mut results: Vec<(usize, Result<T, CliError>)> = std::thread::scope(|scope| {
+    let mut results: Vec<(usize, Result<T, Error>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
             .map(|w| {
                 scope.spawn(move || {
@@ -483,7 +483,7 @@ fn run_all<T: Send, F: Fn(usize) -> Result<T, CliError> + Sync>(
                 h.join().unwrap_or_else(|_| {
                     vec![(
                         usize::MAX,
-                        Err(CliError::Input("E8: a worker thread panicked".to_string())),
+                        Err(Error::Input("E8: a worker thread panicked".to_string())),
                     )]
                 })
             })
@@ -508,22 +508,22 @@ struct Study {
 
 fn study(
     chain: &SerialChain,
-    runs: &[crate::experiment_runs::Run],
+    runs: &[crate::setup::Run],
     imp: Impedance,
     label: &str,
-) -> Result<Study, CliError> {
+) -> Result<Study, Error> {
     let goals: Vec<UnitDualQuat> = {
         let mut data = ChainData::new(chain);
         runs.iter()
             .map(|r| {
                 let x0 = *model::kinematics::forward_kinematics(chain, &mut data, &r.q0)
-                    .map_err(|e| CliError::Input(e.to_string()))?;
+                    .map_err(|e| Error::Input(e.to_string()))?;
                 let xd = *model::kinematics::forward_kinematics(chain, &mut data, &r.goal)
-                    .map_err(|e| CliError::Input(e.to_string()))?;
+                    .map_err(|e| Error::Input(e.to_string()))?;
                 // x_cd(0) = x_c(0)^* x_d with x_c(0) = x(0)
                 Ok(x0.inverse() * xd)
             })
-            .collect::<Result<_, CliError>>()?
+            .collect::<Result<_, Error>>()?
     };
     let traces = run_all(runs.len() * 2, |j| {
         let (i, law) = (j / 2, LAWS[j % 2]);
@@ -638,7 +638,7 @@ fn compare(st: &Study) -> Value {
     })
 }
 
-fn metrics_csv(csv: &mut String, study: &str, st: &Study, runs: &[crate::experiment_runs::Run]) {
+fn metrics_csv(csv: &mut String, study: &str, st: &Study, runs: &[crate::setup::Run]) {
     for (l, law) in LAWS.iter().enumerate() {
         for (i, m) in st.metrics[l].iter().enumerate() {
             let _ = write!(
@@ -731,8 +731,8 @@ fn special_numbers(tr: &Trace) -> Value {
 }
 
 /// Runs E8 and returns its summary (`thesis`, `measured`, optional `note`).
-pub(crate) fn run(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
-    let lwr = load_chain(&args.robots, "lwr4plus.toml")?;
+pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+    let lwr = load_chain(robots, "lwr4plus.toml")?;
     let runs = thirty_runs(&lwr)?;
 
     // 1. the statistical studies

@@ -1,28 +1,10 @@
-//! The 30 runs of the thesis's statistical studies (E4, E5, E6, E8): three initial
-//! configurations, and for each ten goals drawn from N(q0, 0.5) (5.3.1, 5.4.3, 5.5.4).
-//!
-//! The thesis shows its three initial configurations only as pictures (Fig. 5.11) and does not
-//! say whether 0.5 is a variance or a standard deviation. This project fixes both: the first
-//! configuration is the one 5.4.2 gives in numbers, the other two are ordinary working poses of
-//! the LWR4+ away from its singularities, and 0.5 is the standard deviation in radians (R's
-//! `rnorm(n, q0, 0.5)`, which the thesis's statistics were computed with). A drawn goal is
-//! drawn again if it comes within 0.1 rad of a joint limit or where the arm is nearly singular
-//! (smallest singular value of the geometric Jacobian under 0.05), so that every run is a motion
-//! the real arm could make; the draws are seeded, so every run of `cellctl experiment` sees the
-//! same 30 goals.
-//!
-//! A goal is also drawn again when the motion towards it cannot be made: the admittance laws
-//! of the studies move `x_c` from `x(0)` to `x_d` along the DQ log (a screw-like path whose
-//! position swings off the straight chord when the rotation is large), and the task-space and
-//! kinematic inner loops follow it through the undamped pseudo-inverse, with no singularity
-//! avoidance (4.2, 4.3.2). Where that path leaves the arm's dexterous workspace (the arm
-//! stretched to the elbow singularity), every law of the study fails alike, which measures the
-//! singularity, not the laws. So each candidate's compliant path is integrated under ACLogOnly
-//! (E5's gains), ACLog and ACIm (E8's) in free motion and followed by the first-order kinematic
-//! controller (4.33); the goal is kept only if the arm stays at least 0.1 rad inside its limits
-//! and the geometric Jacobian's smallest singular value stays at least 0.05 all along.
+//! The set-up the experiments share: the robot descriptions loaded from a folder, the
+//! simulated plants (the torque-actuated arm of 5.2 and of E4-E6), the 30 runs of the
+//! statistical studies, and the helpers that write CSV files and plots and read summaries.
 
-use core::f64::consts::FRAC_PI_2;
+use core::f64::consts::{FRAC_PI_2, PI};
+
+use std::path::Path;
 
 use control::admittance::{
     AcIm, AcImParams, AcLog, AcLogOnly, AcLogOnlyParams, AcLogParams, AdmittanceInput,
@@ -30,12 +12,175 @@ use control::admittance::{
 };
 use control::kinematic::{FirstOrderKinematic, FirstOrderParams};
 use control::{Spd3, Spd6};
-use dq::{PureDualQuat, UnitDualQuat, Vec6};
+use dq::{PureDualQuat, Quat, UnitDualQuat, UnitQuat, Vec6};
 use model::kinematics::forward_kinematics;
-use model::{ChainData, SerialChain};
+use model::{ChainData, DescriptionSource, MotorInertia, Robot, SerialChain};
 use nalgebra::DMatrix;
+use plot::Series;
+use serde_json::Value;
+use sim::{Integrator, TorqueArm, TorqueArmParams};
 
-use crate::CliError;
+use crate::Error;
+
+/// Reads description files relative to the current directory (or absolute).
+pub(crate) struct FsSource;
+
+impl DescriptionSource for FsSource {
+    fn read(&mut self, path: &str) -> Result<String, String> {
+        std::fs::read_to_string(path).map_err(|e| e.to_string())
+    }
+}
+
+pub(crate) fn num(v: &Value, path: &[&str]) -> f64 {
+    let mut v = v;
+    for k in path {
+        v = &v[*k];
+    }
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+pub(crate) fn io(path: &Path, e: std::io::Error) -> Error {
+    Error::Output(format!("{}: {e}", path.display()))
+}
+
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), Error> {
+    std::fs::write(path, text).map_err(|e| io(path, e))
+}
+
+pub(crate) fn load_chain(robots: &Path, name: &str) -> Result<SerialChain, Error> {
+    let file = robots.join(name);
+    let desc = model::description::load(&mut FsSource, &file.to_string_lossy())
+        .map_err(|e| Error::Input(e.to_string()))?;
+    match desc.robot {
+        Robot::Serial(c) => Ok(c),
+        Robot::BimanualMobile(_) => Err(Error::Input(format!(
+            "{}: not a serial arm",
+            file.display()
+        ))),
+    }
+}
+
+pub(crate) type Curves = Vec<(String, Vec<(f64, f64)>)>;
+
+pub(crate) fn as_series(curves: &Curves) -> Vec<Series<'_>> {
+    curves
+        .iter()
+        .map(|(label, points)| Series {
+            label,
+            points: points.clone(),
+        })
+        .collect()
+}
+
+pub(crate) fn rot_z_half(half: f64) -> UnitDualQuat {
+    UnitDualQuat::from_rotation(&UnitQuat::new_unchecked(Quat::new(
+        half.cos(),
+        0.0,
+        0.0,
+        half.sin(),
+    )))
+}
+
+/// Runs the torque-actuated `plant` (no friction, semi-implicit Euler (5.1)) from rest at `q0`
+/// for `steps` of `dt` under `control(q, qd) -> tau` (`None` refuses), calling `each(k, q)` after
+/// every step. Returns whether it stayed stable (no refusal, no divergence, |q| < 100 rad).
+pub(crate) fn run_plant(
+    plant: &SerialChain,
+    q0: &[f64],
+    dt: f64,
+    steps: usize,
+    mut control: impl FnMut(&[f64], &[f64]) -> Option<Vec<f64>>,
+    mut each: impl FnMut(usize, &[f64]),
+) -> Result<bool, Error> {
+    let mut arm = TorqueArm::new(
+        plant,
+        TorqueArmParams {
+            motor_inertia: MotorInertia::Include,
+            friction: vec![0.0; plant.dof()],
+            integrator: Integrator::SemiImplicitEuler,
+        },
+        q0,
+    )
+    .map_err(|e| Error::Input(e.to_string()))?;
+    for k in 0..steps {
+        let Some(tau) = control(arm.q(), arm.qd()) else {
+            return Ok(false);
+        };
+        if arm.step(plant, &tau, &PureDualQuat::ZERO, dt).is_err()
+            || !arm.q().iter().all(|x| x.abs() < 100.0)
+        {
+            return Ok(false);
+        }
+        each(k, arm.q());
+    }
+    Ok(true)
+}
+
+/// The joint-space setting of 5.2 (E2, E3): the LBR4+ starts at `q0` ...
+pub(crate) const JOINT_START: [f64; 7] = [0.0, PI / 6.0, 0.0, -5.0 * PI / 9.0, 0.0, 0.0, 0.0];
+/// ... and is sent to `q_d`.
+pub(crate) const JOINT_GOAL: [f64; 7] = [0.0, PI / 2.0, -PI / 2.0, -5.0 * PI / 9.0, 0.0, 0.0, 0.0];
+
+/// The plant of 5.2: `chain` with its reflected motor inertias `Mm` (3.53) times `scale`.
+pub(crate) fn with_motor_inertia_scaled(
+    chain: &SerialChain,
+    scale: f64,
+) -> Result<SerialChain, Error> {
+    let mut params = chain.params().clone();
+    params.motor_inertia.iter_mut().for_each(|m| *m *= scale);
+    SerialChain::new(params).map_err(|e| Error::Input(e.to_string()))
+}
+
+/// The viscous friction of the simulated arm's joints (N m s/rad), which the controllers' models
+/// do not have. The thesis gives none for the LWR4+; these are of the order identified for the
+/// LWR's joints in the literature (heavier proximal drives, lighter wrist ones), and their role
+/// here is the real arm's: without any friction, the task-space laws of E5 and E6, which do not
+/// act on the arm's self-motion, let it drift and grow until the joints spin (seen: joints 1 and
+/// 5 turning at 7 rad/s after 40 s of TPID), which does not happen on a real arm.
+pub(crate) const PLANT_FRICTION: [f64; 7] = [0.5, 0.5, 0.3, 0.3, 0.2, 0.1, 0.1];
+
+/// The simulated arm of E4-E6 at rest at `q0`: `plant` with its motor inertias and
+/// [`PLANT_FRICTION`], semi-implicit Euler (5.1); and its joints' torque limits, at which the
+/// commands are clamped.
+pub(crate) fn plant_arm(plant: &SerialChain, q0: &[f64]) -> Result<(TorqueArm, Vec<f64>), Error> {
+    let arm = TorqueArm::new(
+        plant,
+        TorqueArmParams {
+            motor_inertia: MotorInertia::Include,
+            friction: PLANT_FRICTION.to_vec(),
+            integrator: Integrator::SemiImplicitEuler,
+        },
+        q0,
+    )
+    .map_err(|e| Error::Input(e.to_string()))?;
+    Ok((arm, plant.active_limits().map(|l| l.torque).collect()))
+}
+
+// The 30 runs.
+//
+// The 30 runs of the thesis's statistical studies (E4, E5, E6, E8): three initial
+// configurations, and for each ten goals drawn from N(q0, 0.5) (5.3.1, 5.4.3, 5.5.4).
+//
+// The thesis shows its three initial configurations only as pictures (Fig. 5.11) and does not
+// say whether 0.5 is a variance or a standard deviation. This project fixes both: the first
+// configuration is the one 5.4.2 gives in numbers, the other two are ordinary working poses of
+// the LWR4+ away from its singularities, and 0.5 is the standard deviation in radians (R's
+// `rnorm(n, q0, 0.5)`, which the thesis's statistics were computed with). A drawn goal is
+// drawn again if it comes within 0.1 rad of a joint limit or where the arm is nearly singular
+// (smallest singular value of the geometric Jacobian under 0.05), so that every run is a motion
+// the real arm could make; the draws are seeded, so every run of `cellctl experiment` sees the
+// same 30 goals.
+//
+// A goal is also drawn again when the motion towards it cannot be made: the admittance laws
+// of the studies move `x_c` from `x(0)` to `x_d` along the DQ log (a screw-like path whose
+// position swings off the straight chord when the rotation is large), and the task-space and
+// kinematic inner loops follow it through the undamped pseudo-inverse, with no singularity
+// avoidance (4.2, 4.3.2). Where that path leaves the arm's dexterous workspace (the arm
+// stretched to the elbow singularity), every law of the study fails alike, which measures the
+// singularity, not the laws. So each candidate's compliant path is integrated under ACLogOnly
+// (E5's gains), ACLog and ACIm (E8's) in free motion and followed by the first-order kinematic
+// controller (4.33); the goal is kept only if the arm stays at least 0.1 rad inside its limits
+// and the geometric Jacobian's smallest singular value stays at least 0.05 all along.
 
 /// The three initial configurations (rad).
 pub(crate) const INITIAL_CONFIGURATIONS: [[f64; 7]; 3] = [
@@ -190,7 +335,7 @@ fn path_feasible(chain: &SerialChain, data: &mut ChainData, q0: &[f64], goal: &[
 static DRAWN: std::sync::Mutex<Vec<(String, Vec<Run>)>> = std::sync::Mutex::new(Vec::new());
 
 /// The 30 runs (10 per initial configuration), the same on every call.
-pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, CliError> {
+pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
     if let Ok(cache) = DRAWN.lock()
         && let Some((_, runs)) = cache.iter().find(|(name, _)| name == chain.name())
     {
@@ -203,13 +348,13 @@ pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, CliError> {
     Ok(runs)
 }
 
-fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, CliError> {
+fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
     let mut rng = sim::Rng::new(GOAL_SEED);
     let mut data = ChainData::new(chain);
     let mut runs = Vec::with_capacity(30);
     for (start_index, q0) in INITIAL_CONFIGURATIONS.iter().enumerate() {
         if !admissible(chain, &mut data, q0, 0.1, 0.05) {
-            return Err(CliError::Input(format!(
+            return Err(Error::Input(format!(
                 "initial configuration {start_index} is not admissible for {}",
                 chain.name()
             )));
@@ -220,7 +365,7 @@ fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, CliError> {
         while drawn < 10 {
             tries += 1;
             if tries > 10_000 {
-                return Err(CliError::Input(format!(
+                return Err(Error::Input(format!(
                     "cannot draw admissible goals around initial configuration {start_index}"
                 )));
             }

@@ -2,7 +2,7 @@
 //! (4.61) under the ACLogOnly admittance (4.2), and ACLogOnly against ACLog (4.20) with TAC
 //! inside, on the torque-controlled LWR4+.
 //!
-//! The plant is E4's (`experiment_joint`): the LWR4+ with the motor inertias `Mm` that no
+//! The plant is E4's (`setup::plant_arm`): the LWR4+ with the motor inertias `Mm` that no
 //! controller's model has, torques clamped at the joints' limits, the measured angles filtered
 //! by the low-pass of 5.3 with backward-difference velocities; here at T = 5 ms, the plant
 //! integrated at 1 ms under a zero-order hold. The joint-equivalent gains `K_Dq = 10`,
@@ -27,11 +27,11 @@ use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
 use sim::Environment;
 
-use crate::CliError;
-use crate::experiment_cmd::{
-    Curves, ExperimentArgs, as_series, load_chain, with_motor_inertia_scaled, write,
+use crate::Error;
+use crate::setup::{
+    Curves, INITIAL_CONFIGURATIONS, Run, as_series, draws_summary, load_chain, median, plant_arm,
+    thirty_runs, with_motor_inertia_scaled, write,
 };
-use crate::experiment_runs::{INITIAL_CONFIGURATIONS, Run, draws_summary, median, thirty_runs};
 use plot::{box_plot, line_plot};
 
 /// The control period of 5.4 (s).
@@ -52,12 +52,12 @@ const INNER: [&str; 3] = ["TIDFL", "TPID", "TAC"];
 /// The outer loops of E6.
 const OUTER: [&str; 2] = ["ACLogOnly", "ACLog"];
 
-fn bad(e: control::ParamError) -> CliError {
-    CliError::Input(e.to_string())
+fn bad(e: control::ParamError) -> Error {
+    Error::Input(e.to_string())
 }
 
-fn model_error(e: impl std::fmt::Display) -> CliError {
-    CliError::Input(e.to_string())
+fn model_error(e: impl std::fmt::Display) -> Error {
+    Error::Input(e.to_string())
 }
 
 /// The admittance of 5.4: `M_d = 1.5 I`, `B_d = 300 I`, `K_d = 100 I` (ACLogOnly) or
@@ -68,7 +68,7 @@ enum Outer {
 }
 
 impl Outer {
-    fn new(name: &str, x_cd: UnitDualQuat) -> Result<Outer, CliError> {
+    fn new(name: &str, x_cd: UnitDualQuat) -> Result<Outer, Error> {
         let inertia = Spd6::scaled_identity(1.5).map_err(bad)?;
         let damping = Spd6::scaled_identity(300.0).map_err(bad)?;
         Ok(if name == "ACLog" {
@@ -114,7 +114,7 @@ fn task_gains() -> TaskGains {
 }
 
 impl Inner {
-    fn new(name: &str, model: &SerialChain) -> Result<Inner, CliError> {
+    fn new(name: &str, model: &SerialChain) -> Result<Inner, Error> {
         Ok(match name {
             "TIDFL" => Inner::Task(Box::new(
                 TaskSpaceController::new(TaskLaw::Tidfl, task_gains(), model).map_err(bad)?,
@@ -247,14 +247,14 @@ fn run_one(
     duration: f64,
     env: &Environment,
     mut trace: Option<&mut Trace>,
-) -> Result<Metrics, CliError> {
+) -> Result<Metrics, Error> {
     let n = model.dof();
     let mut data = ChainData::new(model);
     let x0 = *forward_kinematics(model, &mut data, q0).map_err(model_error)?;
     let mut outer = Outer::new(outer_name, x0.inverse() * x_d)?;
     let mut inner = Inner::new(inner_name, model)?;
     let mut filter = JointFilter::new(n, 0.3).map_err(bad)?;
-    let (mut arm, limits) = crate::experiment_joint::plant_arm(plant, q0)?;
+    let (mut arm, limits) = plant_arm(plant, q0)?;
     let desired = PoseTrajectory::at_rest(x_d);
     let (mut dis, mut out, mut inn) = (Acc::default(), Acc::default(), Acc::default());
     let mut violations = 0;
@@ -362,7 +362,7 @@ fn free_study(
     runs: &[Run],
     pairs: &[(&str, &str)],
     id: &str,
-) -> Result<Vec<Vec<Metrics>>, CliError> {
+) -> Result<Vec<Vec<Metrics>>, Error> {
     let mut data = ChainData::new(model);
     let mut out: Vec<Vec<Metrics>> = vec![Vec::new(); pairs.len()];
     for (r, run) in runs.iter().enumerate() {
@@ -435,11 +435,7 @@ fn diverged(names: &[&str], metrics: &[Vec<Metrics>]) -> Value {
 }
 
 /// The experiment with the 0.44 kg object (5.4.2), one run per inner loop.
-fn object_experiment(
-    model: &SerialChain,
-    plant: &SerialChain,
-    dir: &Path,
-) -> Result<Value, CliError> {
+fn object_experiment(model: &SerialChain, plant: &SerialChain, dir: &Path) -> Result<Value, Error> {
     let q0 = INITIAL_CONFIGURATIONS[0];
     let mut data = ChainData::new(model);
     let x0 = *forward_kinematics(model, &mut data, &q0).map_err(model_error)?;
@@ -567,8 +563,8 @@ fn object_experiment(
 
 /// Runs E5: the object experiment, then the 30 free-motion runs with Fligner-Killeen and
 /// pairwise Welch t-tests at the Bonferroni-adjusted level 0.05 / 3 (5.4.3.1).
-pub(crate) fn e5(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
-    let model = load_chain(&args.robots, "lwr4plus.toml")?;
+pub(crate) fn e5(robots: &Path, dir: &Path) -> Result<Value, Error> {
+    let model = load_chain(robots, "lwr4plus.toml")?;
     let plant = with_motor_inertia_scaled(&model, 1.0)?;
     let object = object_experiment(&model, &plant, dir)?;
     let runs = thirty_runs(&model)?;
@@ -643,8 +639,8 @@ pub(crate) fn e5(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
 
 /// Runs E6: ACLogOnly against ACLog, TAC inside, over the same 30 runs; Wilcoxon rank-sum on
 /// each metric (5.4.4).
-pub(crate) fn e6(args: &ExperimentArgs, dir: &Path) -> Result<Value, CliError> {
-    let model = load_chain(&args.robots, "lwr4plus.toml")?;
+pub(crate) fn e6(robots: &Path, dir: &Path) -> Result<Value, Error> {
+    let model = load_chain(robots, "lwr4plus.toml")?;
     let plant = with_motor_inertia_scaled(&model, 1.0)?;
     let runs = thirty_runs(&model)?;
     let pairs: Vec<(&str, &str)> = OUTER.iter().map(|o| (*o, "TAC")).collect();
