@@ -11,25 +11,26 @@ use plot::line_plot;
 use serde_json::{Value, json};
 use sim::{Integrator, SimStepError, TorqueArm, TorqueArmParams};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{as_series, load_chain, num, write};
 
 /// E1 (5.1): the LBR4+ under zero torque with friction 0.01 qd, T = 25 ms, from q0, with 7, 5
 /// and 3 free joints.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
-    let lbr = load_chain(robots, "lbr4plus.toml")?;
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
+    let lbr = load_chain(ctx.robots, "lbr4plus.toml")?;
     let q0 = [0.3207, -2.2062, 0.3014, 0.0, 0.0, 0.0, 0.0];
     let variants = [
         ("7 links", lbr.clone()),
         (
             "5 links",
             lbr.with_locked(&[(5, 0.0), (6, 0.0)])
-                .map_err(|e| Error::Input(e.to_string()))?,
+                .map_err(ExperimentError::unsuitable)?,
         ),
         (
             "3 links",
             lbr.with_locked(&[(3, 0.0), (4, 0.0), (5, 0.0), (6, 0.0)])
-                .map_err(|e| Error::Input(e.to_string()))?,
+                .map_err(ExperimentError::unsuitable)?,
         ),
     ];
     let dt = 0.025;
@@ -49,7 +50,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
             },
             &q0[..n],
         )
-        .map_err(|e| Error::Input(e.to_string()))?;
+        .map_err(ExperimentError::unsuitable)?;
         let mut data = ChainData::new(chain);
         let zeros = vec![0.0; n];
         let (mut speeds, mut conds) = (Vec::new(), Vec::new());
@@ -77,11 +78,11 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                     blow_up.get_or_insert(t);
                     break;
                 }
-                Err(e) => return Err(Error::Input(e.to_string())),
+                Err(e) => return Err(ExperimentError::unsuitable(e)),
             }
         }
         let m = mass_matrix(chain, &mut data, &q0[..n], MotorInertia::Exclude)
-            .map_err(|e| Error::Input(e.to_string()))?
+            .map_err(ExperimentError::unsuitable)?
             .clone();
         let inv_frobenius = m.try_inverse().map(|i| i.norm()).unwrap_or(f64::NAN);
         summary.insert(

@@ -7,51 +7,42 @@ use std::path::Path;
 use control::admittance::AcLogParams;
 use control::{Spd3, Spd6};
 use dq::{PureDualQuat, UnitDualQuat, Vec3};
-use model::Robot;
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
-use crate::setup::{Curves, FsSource, as_series, num, write};
+use crate::ExperimentError;
+use crate::registry::Context;
+use crate::setup::{Curves, as_series, load_bimanual_mobile, num, write};
 
 /// E10 (5.6): BAZAR's whole body, the whole-body admittance (4.1.4) outside (E8's gains: the
 /// thesis gives none for E10) and the whole-body kinematic controller (4.2.3) inside, the base
 /// and the two position-actuated arms as the plant; 10 N along the world's x on each
 /// end-effector for 25 s, then nothing, 50 s in all.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::admittance::{PoseTrajectory, WholeBodyAdmittance, WholeBodyAdmittanceInput};
     use control::kinematic::{SecondOrderParams, WholeBodyKinematic};
     use model::cooperative::external_internal_wrenches;
     use model::whole_body::whole_body_kinematics;
-    let file = robots.join("bazar.toml");
-    let desc = model::description::load(&mut FsSource, &file.to_string_lossy())
-        .map_err(|e| Error::Input(e.to_string()))?;
-    let Robot::BimanualMobile(robot) = desc.robot else {
-        return Err(Error::Input(format!(
-            "{}: not a bimanual mobile robot",
-            file.display()
-        )));
-    };
-    let bad = |e: control::ParamError| Error::Input(e.to_string());
+    let robot = load_bimanual_mobile(ctx.robots, "bazar.toml")?;
     let p = AcLogParams {
-        inertia: Spd6::scaled_identity(1.5).map_err(bad)?,
-        damping: Spd6::scaled_identity(300.0).map_err(bad)?,
-        stiffness_rotation: Spd3::scaled_identity(80.0).map_err(bad)?,
-        stiffness_translation: Spd3::scaled_identity(80.0).map_err(bad)?,
+        inertia: Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
+        damping: Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?,
+        stiffness_rotation: Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?,
+        stiffness_translation: Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?,
         unwinding_switch: true,
     };
     let mut admittance = WholeBodyAdmittance::new(p, p);
     let mut inner = WholeBodyKinematic::new(
         SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(bad)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(bad)?,
+            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
+            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
             dissipation: 1.0,
             unwinding_switch: true,
             rank_tolerance: 1e-9,
         },
         &robot,
     )
-    .map_err(bad)?;
+    .map_err(ExperimentError::unsuitable)?;
     let arm = [0.0, 0.8726, 0.0, -2.0, 0.0, 0.0, 0.0];
     let q0: Vec<f64> = [0.0, 0.0, 0.0]
         .iter()
@@ -60,10 +51,9 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
         .copied()
         .collect();
     let mut plant = sim::Bazar::new(&robot, sim::PositionArmParams { lag: 0.0 }, &q0)
-        .map_err(|e| Error::Input(e.to_string()))?;
+        .map_err(ExperimentError::unsuitable)?;
     let mut data = model::BimanualMobileData::new(&robot);
-    let d0 =
-        whole_body_kinematics(&robot, &mut data, &q0).map_err(|e| Error::Input(e.to_string()))?;
+    let d0 = whole_body_kinematics(&robot, &mut data, &q0).map_err(ExperimentError::unsuitable)?;
     let (abs_d, rel_d) = (
         PoseTrajectory::at_rest(d0.absolute_pose),
         PoseTrajectory::at_rest(d0.relative_pose),
@@ -80,7 +70,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
     for k in 0..50_000 {
         let t = k as f64 * dt;
         let d = whole_body_kinematics(&robot, &mut data, plant.q())
-            .map_err(|e| Error::Input(e.to_string()))?;
+            .map_err(ExperimentError::unsuitable)?;
         let f = if t < 25.0 {
             Vec3::new(10.0, 0.0, 0.0)
         } else {
@@ -107,7 +97,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 },
                 dt,
             )
-            .map_err(|e| Error::Input(format!("E10 admittance at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E10", "admittance", t, e))?;
         let qdd = inner
             .step(
                 &robot,
@@ -117,7 +107,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 &compliant.relative,
                 dt,
             )
-            .map_err(|e| Error::Input(format!("E10 inner loop at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E10", "inner loop", t, e))?;
         for i in 0..17 {
             qd_cmd[i] += dt * qdd[i];
             q_cmd[i] += dt * qd_cmd[i];
@@ -132,7 +122,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
         ];
         plant
             .step(&v_base, &q_cmd[3..10], &q_cmd[10..], dt)
-            .map_err(|e| Error::Input(e.to_string()))?;
+            .map_err(ExperimentError::unsuitable)?;
         // keep the commanded base where the plant is (its speed limit may hold it back)
         q_cmd[..3].copy_from_slice(&plant.q()[..3]);
         let dev_abs = (compliant.absolute.x.translation() - abs_d.x.translation()).norm();

@@ -11,35 +11,35 @@ use model::ChainData;
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{Curves, as_series, load_chain, num, write};
 
 /// E11 (5.5.3): the LWR4+ at E5's q(0), ACLog (M_d = 1.5 I, B_d = 200 I, K_p = K_phi = 20 I)
 /// outside, the second-order kinematic controller (K_P = 25, K_D = 10, k_dis = 1) inside, the
 /// position-actuated arm as the plant; a 0.74 kg object carried from 2 s to 12 s, 40 s in all.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::admittance::{AdmittanceInput, PoseTrajectory};
     use control::kinematic::{SecondOrderKinematic, SecondOrderParams};
-    let lwr = load_chain(robots, "lwr4plus.toml")?;
-    let bad = |e: control::ParamError| Error::Input(e.to_string());
+    let lwr = load_chain(ctx.robots, "lwr4plus.toml")?;
     let mut aclog = AcLog::new(AcLogParams {
-        inertia: Spd6::scaled_identity(1.5).map_err(bad)?,
-        damping: Spd6::scaled_identity(200.0).map_err(bad)?,
-        stiffness_rotation: Spd3::scaled_identity(20.0).map_err(bad)?,
-        stiffness_translation: Spd3::scaled_identity(20.0).map_err(bad)?,
+        inertia: Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
+        damping: Spd6::scaled_identity(200.0).map_err(ExperimentError::unsuitable)?,
+        stiffness_rotation: Spd3::scaled_identity(20.0).map_err(ExperimentError::unsuitable)?,
+        stiffness_translation: Spd3::scaled_identity(20.0).map_err(ExperimentError::unsuitable)?,
         unwinding_switch: true,
     });
     let mut inner = SecondOrderKinematic::new(
         SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(bad)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(bad)?,
+            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
+            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
             dissipation: 1.0,
             unwinding_switch: true,
             rank_tolerance: 1e-9,
         },
         &lwr,
     )
-    .map_err(bad)?;
+    .map_err(ExperimentError::unsuitable)?;
     let q0 = [
         0.0,
         0.5,
@@ -50,10 +50,10 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
         0.0,
     ];
     let mut arm = sim::PositionArm::new(&lwr, sim::PositionArmParams { lag: 0.0 }, &q0)
-        .map_err(|e| Error::Input(e.to_string()))?;
+        .map_err(ExperimentError::unsuitable)?;
     let mut data = ChainData::new(&lwr);
     let x_d = *model::kinematics::forward_kinematics(&lwr, &mut data, &q0)
-        .map_err(|e| Error::Input(e.to_string()))?;
+        .map_err(ExperimentError::unsuitable)?;
     let desired = PoseTrajectory::at_rest(x_d);
     let env = sim::Environment::CarriedMass {
         mass: 0.74,
@@ -71,7 +71,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
     for k in 0..40_000 {
         let t = k as f64 * dt;
         let x = *model::kinematics::forward_kinematics(&lwr, &mut data, arm.q())
-            .map_err(|e| Error::Input(e.to_string()))?;
+            .map_err(ExperimentError::unsuitable)?;
         let w_world = env.wrench(t, &x, &Vec3::zeros());
         // the wrench in the end-effector frame, as a wrist sensor would give it
         let r_inv = x.rotation().inverse();
@@ -85,16 +85,15 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 },
                 dt,
             )
-            .map_err(|e| Error::Input(format!("E11 admittance at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E11", "admittance", t, e))?;
         let qdd = inner
             .step(&lwr, &q_cmd, &qd_cmd, &compliant, dt)
-            .map_err(|e| Error::Input(format!("E11 inner loop at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E11", "inner loop", t, e))?;
         for i in 0..7 {
             qd_cmd[i] += dt * qdd[i];
             q_cmd[i] += dt * qd_cmd[i];
         }
-        arm.step(&q_cmd, dt)
-            .map_err(|e| Error::Input(e.to_string()))?;
+        arm.step(&q_cmd, dt).map_err(ExperimentError::unsuitable)?;
         let dev = (compliant.x.translation() - x_d.translation()).norm();
         let track = (x.translation() - compliant.x.translation()).norm();
         max_dev = max_dev.max(dev);

@@ -7,7 +7,8 @@ use std::path::Path;
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{
     Curves, JOINT_GOAL, JOINT_START, as_series, load_chain, num, run_plant,
     with_motor_inertia_scaled, write,
@@ -16,13 +17,12 @@ use crate::setup::{
 /// E2 (5.2.1-5.2.2): AC against ACM on E3's motion (KP 9, KD 6, alpha 1.5, L 0.15), beta 1e-3,
 /// a(0) = 0.05 each, for T = 0.05, 0.025, 0.01 and 0.005 s over 50 s, the plant `M + 2 Mm` (E3
 /// shows the assumed `Mm` is too small for the largest steps): the lowest estimate of each.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
-    let lbr = load_chain(robots, "lbr4plus.toml")?;
+    let lbr = load_chain(ctx.robots, "lbr4plus.toml")?;
     let (q0, qd) = (JOINT_START, JOINT_GOAL);
     let plant_chain = with_motor_inertia_scaled(&lbr, 2.0)?;
     let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
-    let bad = |e: control::ParamError| Error::Input(e.to_string());
     let zeros = [0.0; 7];
     let reference = JointReference {
         q: &qd,
@@ -48,7 +48,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 },
                 &lbr,
             )
-            .map_err(bad)?;
+            .map_err(ExperimentError::unsuitable)?;
             // read by both closures: a cell
             let lowest = std::cell::Cell::new(f64::INFINITY);
             let mut pts = Vec::new();

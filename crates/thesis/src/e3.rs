@@ -9,7 +9,8 @@ use model::{ChainData, MotorInertia};
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{
     Curves, JOINT_GOAL, JOINT_START, as_series, load_chain, num, run_plant,
     with_motor_inertia_scaled, write,
@@ -20,16 +21,15 @@ use crate::setup::{
 /// assumed motor inertias scaled by `s`: the thesis does not give its `Mm`, and the result
 /// depends on it (at 25 ms the explicit integration needs enough reflected inertia at the
 /// wrist), so the study is made for several `s`.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::dynamic::{
         Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
     };
-    let lbr = load_chain(robots, "lbr4plus.toml")?;
+    let lbr = load_chain(ctx.robots, "lbr4plus.toml")?;
     let (q0, qd) = (JOINT_START, JOINT_GOAL);
     let a0 = vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02];
     let dt = 0.025;
     let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
-    let bad = |e: control::ParamError| Error::Input(e.to_string());
     let zeros = [0.0; 7];
     let reference = JointReference {
         q: &qd,
@@ -43,8 +43,9 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
         let plant_chain = with_motor_inertia_scaled(&lbr, scale)?;
         let mut by_law = serde_json::Map::new();
         for law in ["IDFL", "PID", "ACM"] {
-            let mut idfl = Idfl::new(gains.clone(), &lbr).map_err(bad)?;
-            let mut pid = PidGravity::new(gains.clone(), &lbr).map_err(bad)?;
+            let mut idfl = Idfl::new(gains.clone(), &lbr).map_err(ExperimentError::unsuitable)?;
+            let mut pid =
+                PidGravity::new(gains.clone(), &lbr).map_err(ExperimentError::unsuitable)?;
             let mut acm = Adaptive::new(
                 AdaptiveParams {
                     gains: gains.clone(),
@@ -55,7 +56,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 },
                 &lbr,
             )
-            .map_err(bad)?;
+            .map_err(ExperimentError::unsuitable)?;
             let mut pts = Vec::new();
             let mut q = q0.to_vec();
             let mut csv_rows = String::new();
@@ -103,7 +104,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
                 );
                 let mut d = ChainData::new(&lbr);
                 let m = mass_matrix(&lbr, &mut d, &qd, MotorInertia::Exclude)
-                    .map_err(|e| Error::Input(e.to_string()))?
+                    .map_err(ExperimentError::unsuitable)?
                     .clone();
                 let ev = m.symmetric_eigenvalues();
                 let mut ma = m.clone();

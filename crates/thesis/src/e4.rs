@@ -22,7 +22,8 @@ use model::dynamics::{gravity, mass_matrix_condition_number};
 use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{
     Curves, Run, as_series, draws_summary, load_chain, median, plant_arm, thirty_runs,
     with_motor_inertia_scaled, write,
@@ -114,17 +115,13 @@ enum Law {
     Acd(Box<Adaptive>),
 }
 
-fn bad(e: control::ParamError) -> Error {
-    Error::Input(e.to_string())
-}
-
 impl Law {
-    fn new(name: &str, model: &SerialChain) -> Result<Law, Error> {
+    fn new(name: &str, model: &SerialChain) -> Result<Law, ExperimentError> {
         let n = model.dof();
         let gains = JointGains::uniform(n, KP, KD, KI, 1.0);
         Ok(match name {
-            "IDFL" => Law::Idfl(Idfl::new(gains, model).map_err(bad)?),
-            "PID" => Law::Pid(PidGravity::new(gains, model).map_err(bad)?),
+            "IDFL" => Law::Idfl(Idfl::new(gains, model).map_err(ExperimentError::unsuitable)?),
+            "PID" => Law::Pid(PidGravity::new(gains, model).map_err(ExperimentError::unsuitable)?),
             _ => Law::Acd(Box::new(
                 Adaptive::new(
                     AdaptiveParams {
@@ -138,7 +135,7 @@ impl Law {
                     },
                     model,
                 )
-                .map_err(bad)?,
+                .map_err(ExperimentError::unsuitable)?,
             )),
         })
     }
@@ -194,10 +191,10 @@ fn run_one(
     run: &Run,
     duration: f64,
     mut trace: Option<&mut Trace>,
-) -> Result<Metrics, Error> {
+) -> Result<Metrics, ExperimentError> {
     let n = model.dof();
     let mut law = Law::new(law_name, model)?;
-    let mut filter = JointFilter::new(n, 0.3).map_err(bad)?;
+    let mut filter = JointFilter::new(n, 0.3).map_err(ExperimentError::unsuitable)?;
     let (mut arm, limits) = plant_arm(plant, &run.q0)?;
     let zeros = vec![0.0; n];
     let reference = JointReference {
@@ -241,7 +238,7 @@ fn run_one(
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(out);
-        let g = gravity(model, &mut data, &q_hat).map_err(|e| Error::Input(e.to_string()))?;
+        let g = gravity(model, &mut data, &q_hat).map_err(ExperimentError::unsuitable)?;
         let u: f64 = (0..n).map(|i| (tau[i] - g[i]).powi(2)).sum::<f64>().sqrt();
         u2 += u * u * T;
         u_max = u_max.max(u);
@@ -275,7 +272,7 @@ fn run_one(
         {
             tr.error.push((t, err));
             let c = mass_matrix_condition_number(model, &mut data, &q, MotorInertia::Exclude)
-                .map_err(|e| Error::Input(e.to_string()))?;
+                .map_err(ExperimentError::unsuitable)?;
             tr.cond_m.push((t, c));
             if cond_md.is_finite() {
                 tr.cond_md.push((t, cond_md));
@@ -306,13 +303,15 @@ fn run_one(
     })
 }
 
-/// The 30-run study with the plant's `Mm` scaled by `scale`: the metrics of every run, per law.
+/// The 30-run study with the plant's `Mm` scaled by `scale`: the metrics of every run, per law;
+/// every 10 runs a line to `progress`.
 fn study(
     model: &SerialChain,
     runs: &[Run],
     scale: f64,
     mut trace: Option<&mut [Trace; 3]>,
-) -> Result<[Vec<Metrics>; 3], Error> {
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<[Vec<Metrics>; 3], ExperimentError> {
     let plant = with_motor_inertia_scaled(model, scale)?;
     let mut out: [Vec<Metrics>; 3] = Default::default();
     for (r, run) in runs.iter().enumerate() {
@@ -325,7 +324,11 @@ fn study(
             out[l].push(run_one(model, &plant, law, run, DURATION, tr)?);
         }
         if (r + 1) % 10 == 0 {
-            eprintln!("E4: Mm x{scale}: {} of {} runs", r + 1, runs.len());
+            progress(&format!(
+                "E4: Mm x{scale}: {} of {} runs",
+                r + 1,
+                runs.len()
+            ));
         }
     }
     Ok(out)
@@ -385,11 +388,11 @@ fn summarize(metrics: &[Vec<Metrics>; 3]) -> Value {
 const MM_SCALES: [f64; 3] = [0.5, 2.0, 4.0];
 
 /// Runs E4.
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
-    let model = load_chain(robots, "lwr4plus.toml")?;
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
+    let model = load_chain(ctx.robots, "lwr4plus.toml")?;
     let runs = thirty_runs(&model)?;
     let mut traces: [Trace; 3] = Default::default();
-    let nominal = study(&model, &runs, 1.0, Some(&mut traces))?;
+    let nominal = study(&model, &runs, 1.0, Some(&mut traces), ctx.progress)?;
 
     // the metrics of every run
     let mut csv = String::from("run,start,law");
@@ -497,7 +500,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
     let mut sensitivity = serde_json::Map::new();
     sensitivity.insert("1".to_string(), summarize(&nominal));
     for s in MM_SCALES {
-        let m = study(&model, &runs, s, None)?;
+        let m = study(&model, &runs, s, None, ctx.progress)?;
         sensitivity.insert(format!("{s}"), summarize(&m));
     }
     Ok(json!({

@@ -9,6 +9,10 @@
 //! `K_Pq = 25` (a double root, (5.5)), `K_Iq = 10` are mapped by (5.3) for TIDFL and TPID and
 //! by (5.4) for TAC; the integral of `vec8 x_e` is clamped to 1 (rotation) and 0.06
 //! (translation) per coefficient, as in 5.4.
+//!
+//! The two experiments share this module because they are one study: the same closed loop
+//! (`run_one`: an admittance outside a task-space inner loop, on the same plant) over the same
+//! 30 runs; E5 compares the inner loops under ACLogOnly, E6 the outer loops with TAC inside.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -27,7 +31,8 @@ use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
 use sim::Environment;
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{
     Curves, INITIAL_CONFIGURATIONS, Run, as_series, draws_summary, load_chain, median, plant_arm,
     thirty_runs, with_motor_inertia_scaled, write,
@@ -52,14 +57,6 @@ const INNER: [&str; 3] = ["TIDFL", "TPID", "TAC"];
 /// The outer loops of E6.
 const OUTER: [&str; 2] = ["ACLogOnly", "ACLog"];
 
-fn bad(e: control::ParamError) -> Error {
-    Error::Input(e.to_string())
-}
-
-fn model_error(e: impl std::fmt::Display) -> Error {
-    Error::Input(e.to_string())
-}
-
 /// The admittance of 5.4: `M_d = 1.5 I`, `B_d = 300 I`, `K_d = 100 I` (ACLogOnly) or
 /// `K_p = K_phi = 100 I` (ACLog, 5.4.4).
 enum Outer {
@@ -68,15 +65,17 @@ enum Outer {
 }
 
 impl Outer {
-    fn new(name: &str, x_cd: UnitDualQuat) -> Result<Outer, Error> {
-        let inertia = Spd6::scaled_identity(1.5).map_err(bad)?;
-        let damping = Spd6::scaled_identity(300.0).map_err(bad)?;
+    fn new(name: &str, x_cd: UnitDualQuat) -> Result<Outer, ExperimentError> {
+        let inertia = Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?;
+        let damping = Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?;
         Ok(if name == "ACLog" {
             let mut a = AcLog::new(AcLogParams {
                 inertia,
                 damping,
-                stiffness_rotation: Spd3::scaled_identity(100.0).map_err(bad)?,
-                stiffness_translation: Spd3::scaled_identity(100.0).map_err(bad)?,
+                stiffness_rotation: Spd3::scaled_identity(100.0)
+                    .map_err(ExperimentError::unsuitable)?,
+                stiffness_translation: Spd3::scaled_identity(100.0)
+                    .map_err(ExperimentError::unsuitable)?,
                 unwinding_switch: true,
             });
             a.reset(x_cd, Vec6::zeros());
@@ -85,7 +84,7 @@ impl Outer {
             let mut a = AcLogOnly::new(AcLogOnlyParams {
                 inertia,
                 damping,
-                stiffness: Spd6::scaled_identity(100.0).map_err(bad)?,
+                stiffness: Spd6::scaled_identity(100.0).map_err(ExperimentError::unsuitable)?,
             });
             a.reset(x_cd, Vec6::zeros());
             Outer::LogOnly(a)
@@ -114,13 +113,15 @@ fn task_gains() -> TaskGains {
 }
 
 impl Inner {
-    fn new(name: &str, model: &SerialChain) -> Result<Inner, Error> {
+    fn new(name: &str, model: &SerialChain) -> Result<Inner, ExperimentError> {
         Ok(match name {
             "TIDFL" => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tidfl, task_gains(), model).map_err(bad)?,
+                TaskSpaceController::new(TaskLaw::Tidfl, task_gains(), model)
+                    .map_err(ExperimentError::unsuitable)?,
             )),
             "TPID" => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tpid, task_gains(), model).map_err(bad)?,
+                TaskSpaceController::new(TaskLaw::Tpid, task_gains(), model)
+                    .map_err(ExperimentError::unsuitable)?,
             )),
             _ => Inner::Tac(Box::new(
                 TaskAdaptive::new(
@@ -136,7 +137,7 @@ impl Inner {
                     },
                     model,
                 )
-                .map_err(bad)?,
+                .map_err(ExperimentError::unsuitable)?,
             )),
         })
     }
@@ -247,13 +248,13 @@ fn run_one(
     duration: f64,
     env: &Environment,
     mut trace: Option<&mut Trace>,
-) -> Result<Metrics, Error> {
+) -> Result<Metrics, ExperimentError> {
     let n = model.dof();
     let mut data = ChainData::new(model);
-    let x0 = *forward_kinematics(model, &mut data, q0).map_err(model_error)?;
+    let x0 = *forward_kinematics(model, &mut data, q0).map_err(ExperimentError::unsuitable)?;
     let mut outer = Outer::new(outer_name, x0.inverse() * x_d)?;
     let mut inner = Inner::new(inner_name, model)?;
-    let mut filter = JointFilter::new(n, 0.3).map_err(bad)?;
+    let mut filter = JointFilter::new(n, 0.3).map_err(ExperimentError::unsuitable)?;
     let (mut arm, limits) = plant_arm(plant, q0)?;
     let desired = PoseTrajectory::at_rest(x_d);
     let (mut dis, mut out, mut inn) = (Acc::default(), Acc::default(), Acc::default());
@@ -263,7 +264,7 @@ fn run_one(
     for k in 0..steps {
         let t = k as f64 * T;
         let q = arm.q().to_vec();
-        let x = *forward_kinematics(model, &mut data, &q).map_err(model_error)?;
+        let x = *forward_kinematics(model, &mut data, &q).map_err(ExperimentError::unsuitable)?;
         // the contact wrench in the reference frame, and as the wrist sensor gives it
         let w_ref = env.wrench(t, &x, &Vec3::zeros());
         let r_inv = x.rotation().inverse();
@@ -285,7 +286,7 @@ fn run_one(
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(cmd);
-        let g = gravity(model, &mut data, &q_hat).map_err(model_error)?;
+        let g = gravity(model, &mut data, &q_hat).map_err(ExperimentError::unsuitable)?;
         inn.add((0..n).map(|i| (tau[i] - g[i]).powi(2)).sum::<f64>().sqrt());
         for i in 0..n {
             tau[i] = tau[i].clamp(-limits[i], limits[i]);
@@ -306,7 +307,7 @@ fn run_one(
             let cm = match cond {
                 Some((cm, _)) => cm,
                 None => mass_matrix_condition_number(model, &mut data, &q, MotorInertia::Exclude)
-                    .map_err(model_error)?,
+                    .map_err(ExperimentError::unsuitable)?,
             };
             tr.cond_m.push((t, cm));
             if let Some((_, c)) = cond {
@@ -314,7 +315,8 @@ fn run_one(
             }
         }
         for _ in 0..SUBSTEPS {
-            let x_now = *forward_kinematics(model, &mut data, arm.q()).map_err(model_error)?;
+            let x_now = *forward_kinematics(model, &mut data, arm.q())
+                .map_err(ExperimentError::unsuitable)?;
             let w = env.wrench(t, &x_now, &Vec3::zeros());
             if arm.step(plant, &tau, &w, T / SUBSTEPS as f64).is_err() {
                 return Ok(Metrics::diverged());
@@ -324,7 +326,7 @@ fn run_one(
             return Ok(Metrics::diverged());
         }
     }
-    let x = *forward_kinematics(model, &mut data, arm.q()).map_err(model_error)?;
+    let x = *forward_kinematics(model, &mut data, arm.q()).map_err(ExperimentError::unsuitable)?;
     Ok(Metrics {
         discrepancy: dis.get(),
         outer: out.get(),
@@ -355,18 +357,21 @@ fn metric(m: &Metrics, k: usize) -> f64 {
     }
 }
 
-/// The free-motion study: for every run and every `(outer, inner)` pair, its metrics.
+/// The free-motion study: for every run and every `(outer, inner)` pair, its metrics; every 5
+/// runs a line to `progress`.
 fn free_study(
     model: &SerialChain,
     plant: &SerialChain,
     runs: &[Run],
     pairs: &[(&str, &str)],
     id: &str,
-) -> Result<Vec<Vec<Metrics>>, Error> {
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Vec<Vec<Metrics>>, ExperimentError> {
     let mut data = ChainData::new(model);
     let mut out: Vec<Vec<Metrics>> = vec![Vec::new(); pairs.len()];
     for (r, run) in runs.iter().enumerate() {
-        let x_d = *forward_kinematics(model, &mut data, &run.goal).map_err(model_error)?;
+        let x_d = *forward_kinematics(model, &mut data, &run.goal)
+            .map_err(ExperimentError::unsuitable)?;
         for (p, (o, i)) in pairs.iter().enumerate() {
             out[p].push(run_one(
                 model,
@@ -381,7 +386,11 @@ fn free_study(
             )?);
         }
         if (r + 1) % 5 == 0 {
-            eprintln!("{id}: {} of {} free-motion runs", r + 1, runs.len());
+            progress(&format!(
+                "{id}: {} of {} free-motion runs",
+                r + 1,
+                runs.len()
+            ));
         }
     }
     Ok(out)
@@ -435,10 +444,14 @@ fn diverged(names: &[&str], metrics: &[Vec<Metrics>]) -> Value {
 }
 
 /// The experiment with the 0.44 kg object (5.4.2), one run per inner loop.
-fn object_experiment(model: &SerialChain, plant: &SerialChain, dir: &Path) -> Result<Value, Error> {
+fn object_experiment(
+    model: &SerialChain,
+    plant: &SerialChain,
+    dir: &Path,
+) -> Result<Value, ExperimentError> {
     let q0 = INITIAL_CONFIGURATIONS[0];
     let mut data = ChainData::new(model);
-    let x0 = *forward_kinematics(model, &mut data, &q0).map_err(model_error)?;
+    let x0 = *forward_kinematics(model, &mut data, &q0).map_err(ExperimentError::unsuitable)?;
     let env = Environment::CarriedMass {
         mass: OBJECT_MASS,
         gravity: model.gravity(),
@@ -563,13 +576,13 @@ fn object_experiment(model: &SerialChain, plant: &SerialChain, dir: &Path) -> Re
 
 /// Runs E5: the object experiment, then the 30 free-motion runs with Fligner-Killeen and
 /// pairwise Welch t-tests at the Bonferroni-adjusted level 0.05 / 3 (5.4.3.1).
-pub(crate) fn e5(robots: &Path, dir: &Path) -> Result<Value, Error> {
-    let model = load_chain(robots, "lwr4plus.toml")?;
+pub(crate) fn run_e5(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
+    let model = load_chain(ctx.robots, "lwr4plus.toml")?;
     let plant = with_motor_inertia_scaled(&model, 1.0)?;
     let object = object_experiment(&model, &plant, dir)?;
     let runs = thirty_runs(&model)?;
     let pairs: Vec<(&str, &str)> = INNER.iter().map(|i| ("ACLogOnly", *i)).collect();
-    let metrics = free_study(&model, &plant, &runs, &pairs, "E5")?;
+    let metrics = free_study(&model, &plant, &runs, &pairs, "E5", ctx.progress)?;
     write(&dir.join("e5_runs.csv"), &runs_csv(&INNER, &metrics))?;
     let mut tests = serde_json::Map::new();
     // the outer loop is the same for all three: only the discrepancy and the inner signal
@@ -639,12 +652,12 @@ pub(crate) fn e5(robots: &Path, dir: &Path) -> Result<Value, Error> {
 
 /// Runs E6: ACLogOnly against ACLog, TAC inside, over the same 30 runs; Wilcoxon rank-sum on
 /// each metric (5.4.4).
-pub(crate) fn e6(robots: &Path, dir: &Path) -> Result<Value, Error> {
-    let model = load_chain(robots, "lwr4plus.toml")?;
+pub(crate) fn run_e6(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
+    let model = load_chain(ctx.robots, "lwr4plus.toml")?;
     let plant = with_motor_inertia_scaled(&model, 1.0)?;
     let runs = thirty_runs(&model)?;
     let pairs: Vec<(&str, &str)> = OUTER.iter().map(|o| (*o, "TAC")).collect();
-    let metrics = free_study(&model, &plant, &runs, &pairs, "E6")?;
+    let metrics = free_study(&model, &plant, &runs, &pairs, "E6", ctx.progress)?;
     write(&dir.join("e6_runs.csv"), &runs_csv(&OUTER, &metrics))?;
     let mut tests = serde_json::Map::new();
     for (k, name) in METRICS.iter().enumerate() {

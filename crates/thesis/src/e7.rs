@@ -10,19 +10,19 @@ use dq::{DualQuat, Mat3, PureDualQuat, Quat, UnitDualQuat, Vec6};
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{as_series, num, rot_z_half, write};
 
 /// E7 (5.5.1): ACLog with and without the unwinding switch (4.24), and the simulator's
 /// free-flying rigid body following its compliant pose (a perfect, velocity-actuated inner
 /// loop); the rotation the body travels.
-pub(crate) fn run(dir: &Path) -> Result<Value, Error> {
-    let bad = |e: control::ParamError| Error::Input(e.to_string());
+pub(crate) fn run(_ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     let (m, b) = (
-        Spd6::scaled_identity(1.5).map_err(bad)?,
-        Spd6::scaled_identity(300.0).map_err(bad)?,
+        Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
+        Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?,
     );
-    let k = Spd3::scaled_identity(80.0).map_err(bad)?;
+    let k = Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?;
     let params = |switch| AcLogParams {
         inertia: m,
         damping: b,
@@ -73,7 +73,7 @@ pub(crate) fn run(dir: &Path) -> Result<Value, Error> {
         // the body starts at x_c(0) = x_d x_cd(0)^* (4.3) and follows x_c (a perfect inner
         // loop: the body twist of x_c, xi_b = 2 x_c^* dx_c, plus a small correction)
         let mut body = sim::FreeBody::new(body_params, x_cd0.inverse())
-            .map_err(|e| Error::Input(e.to_string()))?;
+            .map_err(ExperimentError::unsuitable)?;
         let (mut travelled, mut worst) = (0.0, 0.0_f64);
         let mut pts = Vec::new();
         for k in 0..30_000 {
@@ -86,11 +86,11 @@ pub(crate) fn run(dir: &Path) -> Result<Value, Error> {
                     },
                     dt,
                 )
-                .map_err(|e| Error::Input(e.to_string()))?;
+                .map_err(ExperimentError::unsuitable)?;
             let e = (body.pose().inverse() * compliant.x).log().vec6() * 2.0;
             let cmd = dq::differential::body_twist(&compliant.x, &compliant.dx) + e * 20.0;
             body.step_twist(&cmd, dt)
-                .map_err(|e| Error::Input(e.to_string()))?;
+                .map_err(ExperimentError::unsuitable)?;
             travelled += body.twist().fixed_rows::<3>(0).norm() * dt;
             let track = ((body.pose().inverse() * compliant.x).log().vec6() * 2.0).norm();
             worst = worst.max(track);

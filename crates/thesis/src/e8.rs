@@ -28,7 +28,8 @@ use dq::{PureDualQuat, UnitDualQuat, Vec3, Vec6};
 use model::{ChainData, SerialChain};
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{
     Curves, INITIAL_CONFIGURATIONS, as_series, load_chain, median, num, rot_z_half, thirty_runs,
     write,
@@ -105,10 +106,6 @@ pub(crate) const NON_ISOTROPIC: Impedance = Impedance {
     k_p: [95.0, 95.0, 100.0],
 };
 
-fn bad(e: control::ParamError) -> Error {
-    Error::Input(e.to_string())
-}
-
 /// One of the two laws with its state.
 enum Law {
     Log(Box<AcLog>),
@@ -116,11 +113,11 @@ enum Law {
 }
 
 impl Law {
-    fn new(kind: LawKind, imp: &Impedance) -> Result<Law, Error> {
-        let inertia = Spd6::diagonal(imp.inertia).map_err(bad)?;
-        let damping = Spd6::diagonal(imp.damping).map_err(bad)?;
-        let stiffness_rotation = Spd3::diagonal(imp.k_phi).map_err(bad)?;
-        let stiffness_translation = Spd3::diagonal(imp.k_p).map_err(bad)?;
+    fn new(kind: LawKind, imp: &Impedance) -> Result<Law, ExperimentError> {
+        let inertia = Spd6::diagonal(imp.inertia).map_err(ExperimentError::unsuitable)?;
+        let damping = Spd6::diagonal(imp.damping).map_err(ExperimentError::unsuitable)?;
+        let stiffness_rotation = Spd3::diagonal(imp.k_phi).map_err(ExperimentError::unsuitable)?;
+        let stiffness_translation = Spd3::diagonal(imp.k_p).map_err(ExperimentError::unsuitable)?;
         Ok(match kind {
             LawKind::AcLog => Law::Log(Box::new(AcLog::new(AcLogParams {
                 inertia,
@@ -311,7 +308,7 @@ impl Trace {
 /// generation (4.3)-(4.5), the second-order kinematic controller (4.37) on the commanded joint
 /// state, its output integrated twice (Newton's first-order approximation) with the joint
 /// speeds saturated at [`JOINT_SPEED_CLAMP`], the position-actuated arm moved to the command.
-pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
+pub(crate) fn simulate(s: &Setup) -> Result<Trace, ExperimentError> {
     let chain = s.chain;
     let n = chain.dof();
     let steps = (s.seconds / s.dt).round() as usize;
@@ -319,22 +316,22 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
     law.reset(s.x_cd0);
     let mut inner = SecondOrderKinematic::new(
         SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(bad)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(bad)?,
+            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
+            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
             dissipation: 1.0,
             unwinding_switch: true,
             rank_tolerance: 1e-9,
         },
         chain,
     )
-    .map_err(bad)?;
+    .map_err(ExperimentError::unsuitable)?;
     let mut arm = sim::PositionArm::new(chain, sim::PositionArmParams { lag: 0.0 }, s.q0)
-        .map_err(|e| Error::Input(e.to_string()))?;
+        .map_err(ExperimentError::unsuitable)?;
     let mut data = ChainData::new(chain);
     let fk = |data: &mut ChainData, q: &[f64]| {
         model::kinematics::forward_kinematics(chain, data, q)
             .copied()
-            .map_err(|e| Error::Input(e.to_string()))
+            .map_err(ExperimentError::unsuitable)
     };
     let x0 = fk(&mut data, s.q0)?;
     let desired = PoseTrajectory::at_rest(x0 * s.x_cd0);
@@ -386,10 +383,10 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
                 },
                 s.dt,
             )
-            .map_err(|e| Error::Input(format!("E8 admittance at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E8", "admittance", t, e))?;
         let qdd = inner
             .step(chain, &q_cmd, &qd_cmd, &compliant, s.dt)
-            .map_err(|e| Error::Input(format!("E8 inner loop at t = {t}: {e}")))?;
+            .map_err(|e| ExperimentError::step_failed("E8", "inner loop", t, e))?;
         let u = qdd.iter().map(|v| v * v).sum::<f64>().sqrt();
         let mut saturated = false;
         for i in 0..n {
@@ -401,7 +398,7 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
         }
         saturated_steps += usize::from(saturated);
         arm.step(&q_cmd, s.dt)
-            .map_err(|e| Error::Input(e.to_string()))?;
+            .map_err(ExperimentError::unsuitable)?;
         for (i, &qi) in arm.q().iter().enumerate() {
             tr.max_joint_motion = tr.max_joint_motion.max((qi - s.q0[i]).abs());
             tr.beyond_joint_limits |= qi < limits[i].0 || qi > limits[i].1;
@@ -457,16 +454,16 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, Error> {
 }
 
 /// Runs `jobs` on up to two threads (the machine is shared), keeping their order.
-fn run_all<T: Send, F: Fn(usize) -> Result<T, Error> + Sync>(
+fn run_all<T: Send, F: Fn(usize) -> Result<T, ExperimentError> + Sync>(
     count: usize,
     job: F,
-) -> Result<Vec<T>, Error> {
+) -> Result<Vec<T>, ExperimentError> {
     let threads = std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
         .clamp(1, 2);
     let job = &job;
-    let mut results: Vec<(usize, Result<T, Error>)> = std::thread::scope(|scope| {
+    let mut results: Vec<(usize, Result<T, ExperimentError>)> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
             .map(|w| {
                 scope.spawn(move || {
@@ -483,7 +480,7 @@ fn run_all<T: Send, F: Fn(usize) -> Result<T, Error> + Sync>(
                 h.join().unwrap_or_else(|_| {
                     vec![(
                         usize::MAX,
-                        Err(Error::Input("E8: a worker thread panicked".to_string())),
+                        Err(ExperimentError::WorkerPanicked { experiment: "E8" }),
                     )]
                 })
             })
@@ -511,19 +508,20 @@ fn study(
     runs: &[crate::setup::Run],
     imp: Impedance,
     label: &str,
-) -> Result<Study, Error> {
+    progress: &(dyn Fn(&str) + Sync),
+) -> Result<Study, ExperimentError> {
     let goals: Vec<UnitDualQuat> = {
         let mut data = ChainData::new(chain);
         runs.iter()
             .map(|r| {
                 let x0 = *model::kinematics::forward_kinematics(chain, &mut data, &r.q0)
-                    .map_err(|e| Error::Input(e.to_string()))?;
+                    .map_err(ExperimentError::unsuitable)?;
                 let xd = *model::kinematics::forward_kinematics(chain, &mut data, &r.goal)
-                    .map_err(|e| Error::Input(e.to_string()))?;
+                    .map_err(ExperimentError::unsuitable)?;
                 // x_cd(0) = x_c(0)^* x_d with x_c(0) = x(0)
                 Ok(x0.inverse() * xd)
             })
-            .collect::<Result<_, Error>>()?
+            .collect::<Result<_, ExperimentError>>()?
     };
     let traces = run_all(runs.len() * 2, |j| {
         let (i, law) = (j / 2, LAWS[j % 2]);
@@ -538,7 +536,7 @@ fn study(
             dt: DT,
         })?;
         if i % 10 == 9 && law == LawKind::AcIm {
-            eprintln!("E8 {label}: run {} of 30 done", i + 1);
+            progress(&format!("E8 {label}: run {} of 30 done", i + 1));
         }
         // keep the samples of the representative run only
         Ok(if i == 0 {
@@ -731,8 +729,8 @@ fn special_numbers(tr: &Trace) -> Value {
 }
 
 /// Runs E8 and returns its summary (`thesis`, `measured`, optional `note`).
-pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
-    let lwr = load_chain(robots, "lwr4plus.toml")?;
+pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
+    let lwr = load_chain(ctx.robots, "lwr4plus.toml")?;
     let runs = thirty_runs(&lwr)?;
 
     // 1. the statistical studies
@@ -747,7 +745,7 @@ pub(crate) fn run(robots: &Path, dir: &Path) -> Result<Value, Error> {
     let mut measured = serde_json::Map::new();
     let mut studies = Vec::new();
     for (key, imp) in [("isotropic", ISOTROPIC), ("non-isotropic", NON_ISOTROPIC)] {
-        let st = study(&lwr, &runs, imp, key)?;
+        let st = study(&lwr, &runs, imp, key, ctx.progress)?;
         metrics_csv(&mut metrics_text, key, &st, &runs);
         measured.insert(key.to_string(), compare(&st));
         studies.push((key, st));

@@ -9,11 +9,12 @@ use nalgebra::Unit;
 use plot::line_plot;
 use serde_json::{Value, json};
 
-use crate::Error;
+use crate::ExperimentError;
+use crate::registry::Context;
 use crate::setup::{as_series, num, write};
 
 /// E9 (5.5.4.8): `K_Log = |4 W^-T(r) K_phi n|` and `K_Im = |2 E'^T(r) K_phi n|` over the angle.
-pub(crate) fn run(dir: &Path) -> Result<Value, Error> {
+pub(crate) fn run(_ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     let mut rng = sim::Rng::new(20261214);
     let axis = Unit::new_normalize(Vec3::new(rng.normal(), rng.normal(), rng.normal()));
     let gains = [

@@ -4,7 +4,7 @@
 
 use core::f64::consts::{FRAC_PI_2, PI};
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use control::admittance::{
     AcIm, AcImParams, AcLog, AcLogOnly, AcLogOnlyParams, AcLogParams, AdmittanceInput,
@@ -14,16 +14,16 @@ use control::kinematic::{FirstOrderKinematic, FirstOrderParams};
 use control::{Spd3, Spd6};
 use dq::{PureDualQuat, Quat, UnitDualQuat, UnitQuat, Vec6};
 use model::kinematics::forward_kinematics;
-use model::{ChainData, DescriptionSource, MotorInertia, Robot, SerialChain};
+use model::{BimanualMobile, ChainData, DescriptionSource, MotorInertia, Robot, SerialChain};
 use nalgebra::DMatrix;
 use plot::Series;
 use serde_json::Value;
 use sim::{Integrator, TorqueArm, TorqueArmParams};
 
-use crate::Error;
+use crate::error::{ExperimentError, RobotKind};
 
 /// Reads description files relative to the current directory (or absolute).
-pub(crate) struct FsSource;
+struct FsSource;
 
 impl DescriptionSource for FsSource {
     fn read(&mut self, path: &str) -> Result<String, String> {
@@ -31,6 +31,7 @@ impl DescriptionSource for FsSource {
     }
 }
 
+/// The number at `path` in a summary, `NaN` where there is none (a diverged run's `null`).
 pub(crate) fn num(v: &Value, path: &[&str]) -> f64 {
     let mut v = v;
     for k in path {
@@ -39,29 +40,50 @@ pub(crate) fn num(v: &Value, path: &[&str]) -> f64 {
     v.as_f64().unwrap_or(f64::NAN)
 }
 
-pub(crate) fn io(path: &Path, e: std::io::Error) -> Error {
-    Error::Output(format!("{}: {e}", path.display()))
+/// Writes `text` to the file `path`.
+pub(crate) fn write(path: &Path, text: &str) -> Result<(), ExperimentError> {
+    std::fs::write(path, text).map_err(|source| ExperimentError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
-pub(crate) fn write(path: &Path, text: &str) -> Result<(), Error> {
-    std::fs::write(path, text).map_err(|e| io(path, e))
-}
-
-pub(crate) fn load_chain(robots: &Path, name: &str) -> Result<SerialChain, Error> {
+/// Loads the robot description `name` from the folder `robots`.
+fn load(robots: &Path, name: &str) -> Result<(Robot, PathBuf), ExperimentError> {
     let file = robots.join(name);
-    let desc = model::description::load(&mut FsSource, &file.to_string_lossy())
-        .map_err(|e| Error::Input(e.to_string()))?;
-    match desc.robot {
-        Robot::Serial(c) => Ok(c),
-        Robot::BimanualMobile(_) => Err(Error::Input(format!(
-            "{}: not a serial arm",
-            file.display()
-        ))),
+    let desc = model::description::load(&mut FsSource, &file.to_string_lossy())?;
+    Ok((desc.robot, file))
+}
+
+/// The serial arm described in `name` in the folder `robots`.
+pub(crate) fn load_chain(robots: &Path, name: &str) -> Result<SerialChain, ExperimentError> {
+    match load(robots, name)? {
+        (Robot::Serial(c), _) => Ok(c),
+        (Robot::BimanualMobile(_), file) => Err(ExperimentError::WrongRobotKind {
+            file,
+            expected: RobotKind::SerialArm,
+        }),
     }
 }
 
+/// The two-arm mobile manipulator described in `name` in the folder `robots`.
+pub(crate) fn load_bimanual_mobile(
+    robots: &Path,
+    name: &str,
+) -> Result<BimanualMobile, ExperimentError> {
+    match load(robots, name)? {
+        (Robot::BimanualMobile(r), _) => Ok(r),
+        (Robot::Serial(_), file) => Err(ExperimentError::WrongRobotKind {
+            file,
+            expected: RobotKind::BimanualMobile,
+        }),
+    }
+}
+
+/// Plot curves: a legend label and its points each.
 pub(crate) type Curves = Vec<(String, Vec<(f64, f64)>)>;
 
+/// The curves as the plot crate takes them.
 pub(crate) fn as_series(curves: &Curves) -> Vec<Series<'_>> {
     curves
         .iter()
@@ -72,6 +94,7 @@ pub(crate) fn as_series(curves: &Curves) -> Vec<Series<'_>> {
         .collect()
 }
 
+/// The rotation about z whose quaternion is `cos(half) + k sin(half)` (an angle of `2 half`).
 pub(crate) fn rot_z_half(half: f64) -> UnitDualQuat {
     UnitDualQuat::from_rotation(&UnitQuat::new_unchecked(Quat::new(
         half.cos(),
@@ -91,7 +114,7 @@ pub(crate) fn run_plant(
     steps: usize,
     mut control: impl FnMut(&[f64], &[f64]) -> Option<Vec<f64>>,
     mut each: impl FnMut(usize, &[f64]),
-) -> Result<bool, Error> {
+) -> Result<bool, ExperimentError> {
     let mut arm = TorqueArm::new(
         plant,
         TorqueArmParams {
@@ -101,7 +124,7 @@ pub(crate) fn run_plant(
         },
         q0,
     )
-    .map_err(|e| Error::Input(e.to_string()))?;
+    .map_err(ExperimentError::unsuitable)?;
     for k in 0..steps {
         let Some(tau) = control(arm.q(), arm.qd()) else {
             return Ok(false);
@@ -125,10 +148,10 @@ pub(crate) const JOINT_GOAL: [f64; 7] = [0.0, PI / 2.0, -PI / 2.0, -5.0 * PI / 9
 pub(crate) fn with_motor_inertia_scaled(
     chain: &SerialChain,
     scale: f64,
-) -> Result<SerialChain, Error> {
+) -> Result<SerialChain, ExperimentError> {
     let mut params = chain.params().clone();
     params.motor_inertia.iter_mut().for_each(|m| *m *= scale);
-    SerialChain::new(params).map_err(|e| Error::Input(e.to_string()))
+    SerialChain::new(params).map_err(ExperimentError::unsuitable)
 }
 
 /// The viscous friction of the simulated arm's joints (N m s/rad), which the controllers' models
@@ -142,7 +165,10 @@ pub(crate) const PLANT_FRICTION: [f64; 7] = [0.5, 0.5, 0.3, 0.3, 0.2, 0.1, 0.1];
 /// The simulated arm of E4-E6 at rest at `q0`: `plant` with its motor inertias and
 /// [`PLANT_FRICTION`], semi-implicit Euler (5.1); and its joints' torque limits, at which the
 /// commands are clamped.
-pub(crate) fn plant_arm(plant: &SerialChain, q0: &[f64]) -> Result<(TorqueArm, Vec<f64>), Error> {
+pub(crate) fn plant_arm(
+    plant: &SerialChain,
+    q0: &[f64],
+) -> Result<(TorqueArm, Vec<f64>), ExperimentError> {
     let arm = TorqueArm::new(
         plant,
         TorqueArmParams {
@@ -152,7 +178,7 @@ pub(crate) fn plant_arm(plant: &SerialChain, q0: &[f64]) -> Result<(TorqueArm, V
         },
         q0,
     )
-    .map_err(|e| Error::Input(e.to_string()))?;
+    .map_err(ExperimentError::unsuitable)?;
     Ok((arm, plant.active_limits().map(|l| l.torque).collect()))
 }
 
@@ -335,7 +361,7 @@ fn path_feasible(chain: &SerialChain, data: &mut ChainData, q0: &[f64], goal: &[
 static DRAWN: std::sync::Mutex<Vec<(String, Vec<Run>)>> = std::sync::Mutex::new(Vec::new());
 
 /// The 30 runs (10 per initial configuration), the same on every call.
-pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
+pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, ExperimentError> {
     if let Ok(cache) = DRAWN.lock()
         && let Some((_, runs)) = cache.iter().find(|(name, _)| name == chain.name())
     {
@@ -348,16 +374,16 @@ pub(crate) fn thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
     Ok(runs)
 }
 
-fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
+fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, ExperimentError> {
     let mut rng = sim::Rng::new(GOAL_SEED);
     let mut data = ChainData::new(chain);
     let mut runs = Vec::with_capacity(30);
     for (start_index, q0) in INITIAL_CONFIGURATIONS.iter().enumerate() {
         if !admissible(chain, &mut data, q0, 0.1, 0.05) {
-            return Err(Error::Input(format!(
-                "initial configuration {start_index} is not admissible for {}",
-                chain.name()
-            )));
+            return Err(ExperimentError::InadmissibleStart {
+                robot: chain.name().to_string(),
+                start_index,
+            });
         }
         let mut drawn = 0;
         let mut tries = 0;
@@ -365,9 +391,7 @@ fn draw_thirty_runs(chain: &SerialChain) -> Result<Vec<Run>, Error> {
         while drawn < 10 {
             tries += 1;
             if tries > 10_000 {
-                return Err(Error::Input(format!(
-                    "cannot draw admissible goals around initial configuration {start_index}"
-                )));
+                return Err(ExperimentError::NoAdmissibleGoals { start_index });
             }
             let goal: Vec<f64> = q0.iter().map(|&x| x + 0.5 * rng.normal()).collect();
             if admissible(chain, &mut data, &goal, 0.1, 0.05)
@@ -408,5 +432,78 @@ pub(crate) fn median(v: &[f64]) -> f64 {
         0 => f64::NAN,
         n if n % 2 == 1 => s[n / 2],
         n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+    use super::*;
+
+    fn robots() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots")
+    }
+
+    #[test]
+    fn a_missing_description_is_refused_naming_the_file() {
+        let missing = Path::new("no-such-folder");
+        match load_chain(missing, "lwr4plus.toml") {
+            Err(e @ ExperimentError::RobotDescription(_)) => {
+                assert!(
+                    e.to_string().contains("no-such-folder/lwr4plus.toml"),
+                    "{e}"
+                );
+            }
+            other => panic!("{:?}", other.map(|c| c.name().to_string())),
+        }
+    }
+
+    #[test]
+    fn a_description_of_the_wrong_kind_of_robot_is_refused_naming_the_file() {
+        match load_chain(&robots(), "bazar.toml") {
+            Err(
+                e @ ExperimentError::WrongRobotKind {
+                    expected: RobotKind::SerialArm,
+                    ..
+                },
+            ) => assert!(
+                e.to_string().ends_with("bazar.toml: not a serial arm"),
+                "{e}"
+            ),
+            other => panic!("{:?}", other.map(|c| c.name().to_string())),
+        }
+        match load_bimanual_mobile(&robots(), "lwr4plus.toml") {
+            Err(
+                e @ ExperimentError::WrongRobotKind {
+                    expected: RobotKind::BimanualMobile,
+                    ..
+                },
+            ) => assert!(
+                e.to_string()
+                    .ends_with("lwr4plus.toml: not a bimanual mobile robot"),
+                "{e}"
+            ),
+            other => panic!("{:?}", other.is_ok()),
+        }
+        assert!(load_chain(&robots(), "lwr4plus.toml").is_ok());
+        assert!(load_bimanual_mobile(&robots(), "bazar.toml").is_ok());
+    }
+
+    #[test]
+    fn a_failed_write_names_the_path() {
+        let path = std::env::temp_dir()
+            .join(format!("thesis-no-such-folder-{}", std::process::id()))
+            .join("e1.csv");
+        match write(&path, "t\n") {
+            Err(e @ ExperimentError::Write { .. }) => {
+                assert!(
+                    e.to_string().starts_with(&path.display().to_string()),
+                    "{e}"
+                );
+                assert!(std::error::Error::source(&e).is_some());
+            }
+            other => panic!("{other:?}"),
+        }
     }
 }

@@ -34,56 +34,47 @@ pub struct ExperimentArgs {
     report: Option<PathBuf>,
 }
 
-impl From<thesis::Error> for CliError {
-    fn from(e: thesis::Error) -> Self {
+impl From<thesis::ExperimentError> for CliError {
+    fn from(e: thesis::ExperimentError) -> Self {
+        use thesis::ExperimentError as E;
         match e {
-            thesis::Error::Input(m) => CliError::Input(m),
-            thesis::Error::Output(m) => CliError::Output(m),
+            E::Write { .. } | E::Read { .. } | E::Plot(_) => CliError::Output(e.to_string()),
+            E::UnknownExperiment { .. }
+            | E::RobotDescription(_)
+            | E::WrongRobotKind { .. }
+            | E::UnsuitableRobot(_)
+            | E::StepFailed { .. }
+            | E::InadmissibleStart { .. }
+            | E::NoAdmissibleGoals { .. }
+            | E::WorkerPanicked { .. } => CliError::Input(e.to_string()),
         }
     }
 }
 
-fn io(path: &std::path::Path, e: std::io::Error) -> CliError {
-    CliError::Output(format!("{}: {e}", path.display()))
-}
-
-/// Runs `cellctl experiment`.
+/// Runs `cellctl experiment`: the experiments named, in their order, each into its folder under
+/// `--out`, progress on standard error; then the report if asked, and every summary on standard
+/// output as one JSON object.
 pub fn run(args: &ExperimentArgs) -> Result<(), CliError> {
-    let mut ids: Vec<String> = Vec::new();
-    for id in &args.ids {
-        let id = id.to_ascii_uppercase();
-        if id == "ALL" {
-            ids.extend(thesis::IMPLEMENTED.iter().map(|s| s.to_string()));
-        } else if thesis::IMPLEMENTED.contains(&id.as_str()) {
-            ids.push(id);
-        } else {
-            return Err(CliError::Input(format!(
-                "{id}: unknown experiment (E1 ... E11 or all)"
-            )));
-        }
-    }
+    let experiments = thesis::select(&args.ids)?;
+    let progress = |line: &str| eprintln!("{line}");
+    let ctx = thesis::Context {
+        robots: &args.robots,
+        progress: &progress,
+    };
     let mut all = serde_json::Map::new();
-    for id in ids {
-        let dir = args.out.join(id.to_ascii_lowercase());
-        std::fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
-        eprintln!("{id}: running ...");
+    for experiment in experiments {
         let t0 = std::time::Instant::now();
-        let result = thesis::run(&id, &args.robots, &dir)?;
-        let summary = dir.join("summary.json");
-        std::fs::write(
-            &summary,
-            serde_json::to_string_pretty(&result).unwrap_or_default(),
-        )
-        .map_err(|e| io(&summary, e))?;
+        let result = experiment.execute(&ctx, &args.out)?;
         eprintln!(
-            "{id}: done in {:.1} s, written to {}",
+            "{}: done in {:.1} s, written to {}",
+            experiment.id,
             t0.elapsed().as_secs_f64(),
-            dir.display()
+            experiment.folder(&args.out).display()
         );
-        all.insert(id, result);
+        all.insert(experiment.id.to_string(), result);
     }
     if let Some(path) = &args.report {
-        thesis::report(path, &args.out, &all)?;
+        thesis::write_report(path, &args.out, &all)?;
         eprintln!("report written to {}", path.display());
     }
     crate::print_line(&Value::Object(all).to_string())
