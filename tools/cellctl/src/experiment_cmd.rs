@@ -1,13 +1,19 @@
-//! `cellctl experiment ID... [--out DIR]`: reproduces rows of the thesis's results table
+//! `cellctl experiment ID... [--out DIR] [--robots DIR] [--report FILE]`: reproduces rows of the thesis's results table
 //! (`../shared/thesis/GUIDE.md`) in simulation, writing per experiment a CSV time series, PNG
 //! plots and a `summary.json`, and printing progress to standard error.
 //!
-//! Implemented so far: E1 (zero-torque LBR4+ and its locked variants), E2 (AC and ACM
-//! estimates), E3 (joint-space control
-//! and its sensitivity to the motor inertias), E7 (unwinding), E9 (the
-//! norms of K_Log and K_Im), E10 (BAZAR: the whole-body admittance and kinematic control), E11
-//! (a carried 0.74 kg object, the whole loop: ACLog, the second-order kinematic controller, the
-//! position-actuated LWR4+). The others come with issue 5.
+//! All eleven rows are implemented, in the `thesis` crate (`crates/thesis`, one module per
+//! experiment, `thesis::EXPERIMENTS` the table this command selects from); `docs/results.md` is
+//! their report:
+//! E1 (the zero-torque LBR4+ and its locked 5- and 3-link variants), E2 (AC's and ACM's
+//! motor-inertia estimates), E3 (joint-space IDFL, PID and ACM on the LBR4+, and their
+//! sensitivity to the motor inertias), E4 (joint-space IDFL, PID and ACD on the torque-controlled
+//! LWR4+, 30 runs), E5 (the task-space TIDFL, TPID and TAC under ACLogOnly: a 0.44 kg object and
+//! 30 runs), E6 (ACLogOnly against ACLog with TAC inside, 30 runs), E7 (ACLog with and without the unwinding switch), E8 (ACLog
+//! against ACIm with the second-order kinematic inner loop: 30 runs isotropic and not, the
+//! special cases near pi and -1, a constant wrench), E9 (the norms of K_Log and K_Im), E10
+//! (BAZAR: the whole-body admittance and kinematic control), E11 (a carried 0.74 kg object, the
+//! whole loop: ACLog, the second-order kinematic controller, the position-actuated LWR4+).
 
 use std::path::PathBuf;
 

@@ -31,8 +31,8 @@ enum Command {
     /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
     /// object.
     Admittance(admittance_cmd::AdmittanceArgs),
-    /// Reproduce rows of the thesis's results table in simulation (E1-E3, E7, E9-E11 so far): CSV,
-    /// PNG plots and a summary per experiment.
+    /// Reproduce the thesis's results table in simulation (E1-E11, or all): CSV, PNG plots and a
+    /// summary per experiment.
     Experiment(experiment_cmd::ExperimentArgs),
     /// Identify the tool on the wrist F/T sensor (mass, centre of mass, sensor bias) from static
     /// poses and print one JSON object.
