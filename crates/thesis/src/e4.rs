@@ -511,7 +511,7 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
             "nominal": summarize(&nominal),
             "motor_inertia_sensitivity": Value::Object(sensitivity),
         },
-        "note": "the plant is the LWR4+ with the assumed reflected motor inertias Mm (docs/models.md) and viscous joint friction (experiment_joint.rs), which no controller's model has; its three initial configurations are this project's (experiment_runs.rs), the thesis shows them only as pictures; the Wilcoxon p-values are Holm-corrected, as R's pairwise.wilcox.test does by default",
+        "note": "the plant is the LWR4+ with the assumed reflected motor inertias Mm (docs/models.md) and viscous joint friction (PLANT_FRICTION, crates/thesis/src/setup.rs), which no controller's model has; its three initial configurations are this project's (INITIAL_CONFIGURATIONS, the same file), the thesis shows them only as pictures; the Wilcoxon p-values are Holm-corrected, as R's pairwise.wilcox.test does by default",
     }))
 }
 
