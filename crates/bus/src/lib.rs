@@ -7,7 +7,9 @@
 //!   process refuse a peer built from another version of this crate;
 //! - [`Cell`]: a process's node in a cell, with typed [`Publisher`]s and [`Subscriber`]s, an
 //!   event pair ([`Notifier`], [`Listener`]) for wake-ups and lockstep, the list of alive nodes,
-//!   and the removal of what dead processes left in shared memory.
+//!   and the removal of what dead processes left in shared memory;
+//! - [`cause`]: what a [`CellStatus`]'s `cause` code means and its words ([`cause::cause_text`]),
+//!   the vocabulary the supervisor writes and a client reads.
 //!
 //! # Example
 //!
@@ -32,6 +34,7 @@
 //! # }
 //! ```
 
+pub mod cause;
 mod cell;
 mod error;
 pub mod messages;

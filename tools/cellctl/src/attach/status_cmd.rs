@@ -29,11 +29,11 @@ pub struct StatusArgs {
     cell: CellArg,
 }
 
-/// The supervisor's cause code (`cell::supervisor::HoldReason::code`) in words: the
-/// supervisor's own reading of its codes.
+/// The supervisor's cause code (`bus::cause::HoldReason::code`) in words: the bus's reading of
+/// the codes, the vocabulary the supervisor writes them with.
 #[must_use]
 pub fn cause_text(cause: u32) -> String {
-    cell::supervisor::cause_text(cause)
+    bus::cause::cause_text(cause)
 }
 
 /// Runs `cellctl status`.
