@@ -13,6 +13,11 @@
 //! | [`UnitDualQuat`] | Spin(3) x R3 | a pose `x = r + eps (1/2) p r` (3.9) |
 //! | [`PureDualQuat`] | pure DQs | a logarithm `y = log x`, a twist, a wrench |
 //!
+//! On the wire (the cell's messages) a DQ is its `[f64; 8]` in `vec8` order:
+//! [`DualQuat::from_array`] / [`DualQuat::to_array`] for any DQ, [`UnitDualQuat::to_array`] for
+//! a pose, and the one checked way back, [`UnitDualQuat::try_from_array`], which refuses what is
+//! not a pose within [`POSE_TOLERANCE`].
+//!
 //! # Example
 //!
 //! ```
@@ -44,10 +49,13 @@
 //! - (3.3)-(3.4), (3.5), `C8`, `I#`, `Ī`, Lemma C.2: [`matrices`] and [`Quat`].
 //! - (3.8), (3.31), (3.32): [`adjoint`].
 //! - (3.9), (3.10)-(3.11), Proposition 3.1, Definition 3.1: [`UnitDualQuat`].
+//! - (3.6) as the `[f64; 8]` of a message: [`DualQuat::from_array`],
+//!   [`UnitDualQuat::try_from_array`] and their inverses.
 //! - (3.14)-(3.30): [`differential`].
 //! - (4.24), the unwinding switch: [`unwinding`].
 
 mod dual_quaternion;
+mod dual_quaternion_conversion;
 mod pure;
 mod quaternion;
 mod series;
@@ -60,6 +68,7 @@ pub mod matrices;
 pub mod unwinding;
 
 pub use dual_quaternion::DualQuat;
+pub use dual_quaternion_conversion::POSE_TOLERANCE;
 pub use pure::PureDualQuat;
 pub use quaternion::Quat;
 pub use unit_dual_quaternion::{NotUnitError, UnitDualQuat};
