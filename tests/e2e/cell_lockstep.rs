@@ -122,10 +122,9 @@ fn a_restarted_admittance_starts_at_the_measured_pose() {
         &x0.rotation(),
         &(x0.translation() + dq::Vec3::new(0.0, 0.04, 0.0)),
     );
-    let v = target.vec8();
     let mut g = Goal {
         kind: Goal::KIND_TARGET,
-        x: core::array::from_fn(|k| v[k]),
+        x: target.to_array(),
         duration_s: 2.0,
         ..Goal::default()
     };

@@ -20,7 +20,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::{Cell, CellStatus, Process, RobotState};
-use dq::{DualQuat, UnitDualQuat, Vec8};
+use dq::UnitDualQuat;
 use foxglove::Decode as _;
 use serde_json::Value;
 
@@ -156,8 +156,10 @@ fn unique(tag: &str) -> String {
     format!("e2e-{tag}-{}", std::process::id())
 }
 
+/// The pose of a message's `[f64; 8]`; a test fails on one the cell published that is none.
 fn pose(v: &[f64; 8]) -> UnitDualQuat {
-    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
+    UnitDualQuat::try_from_array(v)
+        .unwrap_or_else(|e| panic!("not a pose off the bus ({e}): {v:?}"))
 }
 
 /// A PNG's width and height, after checking its signature and that the first chunk is IHDR.

@@ -201,13 +201,12 @@ fn move_along_y(c: &mut Client, dy: f64, duration: f64) -> UnitDualQuat {
         &x0.rotation(),
         &(x0.translation() + dq::Vec3::new(0.0, dy, 0.0)),
     );
-    let v = target.vec8();
     let mut g = Goal {
         kind: Goal::KIND_TARGET,
+        x: target.to_array(),
         duration_s: duration,
         ..Goal::default()
     };
-    g.x.copy_from_slice(v.as_slice());
     c.goal.publish_stamped(&mut g, true).unwrap();
     target
 }
@@ -531,7 +530,7 @@ fn bad_goals_are_refused_or_shaped_and_an_energy_generating_gain_change_is_caugh
     };
     let far =
         UnitDualQuat::from_rotation_translation(&x_d0.rotation(), &dq::Vec3::new(0.3, 0.0, 3.0));
-    g.x.copy_from_slice(far.vec8().as_slice());
+    g.x = far.to_array();
     c.goal.publish_stamped(&mut g, true).unwrap();
     let k0 = c.cycle();
     until(

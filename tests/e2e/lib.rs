@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::{Cell, CellStatus, CompliantReference, Goal, Process, RobotState, SimPush};
-use dq::{DualQuat, UnitDualQuat, Vec8};
+use dq::UnitDualQuat;
 
 /// `target/<profile>/dqcell`, beside this test's own executable (`target/<profile>/deps/`).
 pub fn dqcell() -> PathBuf {
@@ -173,8 +173,10 @@ impl Drop for Processes {
     }
 }
 
+/// The pose of a message's `[f64; 8]`; a test fails on one the cell published that is none.
 pub fn pose(v: &[f64; 8]) -> UnitDualQuat {
-    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
+    UnitDualQuat::try_from_array(v)
+        .unwrap_or_else(|e| panic!("not a pose off the bus ({e}): {v:?}"))
 }
 
 pub struct Client {

@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use bus::{Cell, CellStatus, CompliantReference, Goal, Process, RobotState, SimPush};
-use dq::{DualQuat, UnitDualQuat, Vec8};
+use dq::UnitDualQuat;
 
 use crate::config::CellConfig;
 use crate::runtime::RuntimeError;
@@ -202,14 +202,13 @@ impl Watch {
             .is_some_and(|s| s.state == CellStatus::RUNNING)
     }
 
-    /// `(x, x_c, x_d)` of the newest state and reference.
+    /// `(x, x_c, x_d)` of the newest state and reference; none while one of them is not a
+    /// pose ([`UnitDualQuat::try_from_array`]).
     #[must_use]
     pub fn poses(&self) -> Option<(UnitDualQuat, UnitDualQuat, UnitDualQuat)> {
         let (s, r) = (self.last_state?, self.last_reference?);
-        let p = |v: &[f64; 8]| {
-            UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
-        };
-        Some((p(&s.pose), p(&r.x), p(&r.goal)))
+        let p = |v: &[f64; 8]| UnitDualQuat::try_from_array(v).ok();
+        Some((p(&s.pose)?, p(&r.x)?, p(&r.goal)?))
     }
 }
 
@@ -420,10 +419,9 @@ pub fn demo(
                         &x_d0.rotation(),
                         &(x_d0.translation() + dq::Vec3::new(0.0, 0.05, 0.0)),
                     );
-                    let v = target.vec8();
                     let mut g = Goal {
                         kind: Goal::KIND_TARGET,
-                        x: core::array::from_fn(|k| v[k]),
+                        x: target.to_array(),
                         duration_s: 2.0,
                         ..Goal::default()
                     };

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use bus::Layout as _;
 use bus::{CellStatus, CompliantReference, Heartbeat, Process, RobotState, WrenchState};
 use clap::Args;
-use dq::{DualQuat, UnitDualQuat, Vec8};
+use dq::UnitDualQuat;
 use foxglove::messages::{FrameTransform, FrameTransforms, Log, Quaternion, Timestamp, Vector3};
 use foxglove::{Channel, Context, RawChannel, Schema};
 use serde_json::{Value, json};
@@ -61,8 +61,21 @@ pub struct BridgeArgs {
     cell: CellArg,
 }
 
-fn pose(v: &[f64; 8]) -> UnitDualQuat {
-    UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(v)))
+/// The pose of a message's `[f64; 8]`, or none (said on stderr the first time, with the
+/// topic and why) when it is not one.
+fn pose(v: &[f64; 8], what: &str, warned: &mut bool) -> Option<UnitDualQuat> {
+    match UnitDualQuat::try_from_array(v) {
+        Ok(x) => Some(x),
+        Err(e) => {
+            if !*warned {
+                eprintln!(
+                    "cellctl bridge: {what} is not a pose ({e}): its frames and errors are                      skipped (said once)"
+                );
+                *warned = true;
+            }
+            None
+        }
+    }
 }
 
 fn stamp(ns: u64) -> Timestamp {
@@ -382,6 +395,7 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
     let mut next_stats = Instant::now();
     let mut pending: Vec<Box<dyn AnyMessage>> = Vec::new();
     let mut frames: Vec<FrameTransform> = Vec::new();
+    let mut warned_pose = false;
     let mut due = |key: &'static str| {
         let now = Instant::now();
         match next_pub.get(key) {
@@ -407,12 +421,22 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                     let ns = s.header.timestamp_ns;
                     channels.json("/state", &Decode::json(s), ns);
                     channels.json("/joints", &joints(s), ns);
+                    // a state whose pose is no pose has no frames and no errors; a reference
+                    // whose x_c or x_d is none, no x_c, x_d and errors
+                    let Some(x) = pose(&s.pose, "the state's pose", &mut warned_pose) else {
+                        continue;
+                    };
+                    let reference = last_ref.filter(|r| r.header.is_valid()).and_then(|r| {
+                        let x_c = pose(&r.x, "the reference's x_c", &mut warned_pose)?;
+                        let x_d = pose(&r.goal, "the reference's x_d", &mut warned_pose)?;
+                        Some((r.header.sequence, x_c, x_d))
+                    });
                     if channels.tf.has_sinks() {
                         frames.clear();
-                        frames.push(transform("x", &pose(&s.pose), ns));
-                        if let Some(r) = last_ref.filter(|r| r.header.is_valid()) {
-                            frames.push(transform("x_c", &pose(&r.x), ns));
-                            frames.push(transform("x_d", &pose(&r.goal), ns));
+                        frames.push(transform("x", &x, ns));
+                        if let Some((_, x_c, x_d)) = &reference {
+                            frames.push(transform("x_c", x_c, ns));
+                            frames.push(transform("x_d", x_d, ns));
                         }
                         if let Some(a) = arm.as_mut() {
                             a.frames(s, &mut frames);
@@ -424,16 +448,10 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                             ns,
                         );
                     }
-                    if let Some(r) = last_ref.filter(|r| r.header.is_valid()) {
+                    if let Some((sequence, x_c, x_d)) = &reference {
                         channels.json(
                             "/errors",
-                            &errors(
-                                &pose(&s.pose),
-                                &pose(&r.x),
-                                &pose(&r.goal),
-                                s.header.sequence,
-                                r.header.sequence,
-                            ),
+                            &errors(&x, x_c, x_d, s.header.sequence, *sequence),
                             ns,
                         );
                     }

@@ -58,19 +58,24 @@ fn joints(v: &[f64], n: u32) -> &[f64] {
     &v[..(n as usize).min(v.len())]
 }
 
-/// `p=(x y z) m r=(w x y z)` of a vec8 pose: the translation `2 d r^*` and the rotation.
+/// `p=(x y z) r=[w x y z]` of a vec8 pose: the translation `2 d r^*` and the rotation; for
+/// eight numbers that are no pose ([`dq::UnitDualQuat::try_from_array`]), `not a pose (why)`
+/// and the numbers.
 #[must_use]
 pub fn pose(v: &[f64; 8]) -> String {
-    let x =
-        dq::UnitDualQuat::new_unchecked(dq::DualQuat::from_vec8(&dq::Vec8::from_column_slice(v)));
-    let p = x.translation();
-    format!(
-        "p=({:.4} {:.4} {:.4}) r={}",
-        p[0],
-        p[1],
-        p[2],
-        list(&v[..4], 4)
-    )
+    match dq::UnitDualQuat::try_from_array(v) {
+        Ok(x) => {
+            let p = x.translation();
+            format!(
+                "p=({:.4} {:.4} {:.4}) r={}",
+                p[0],
+                p[1],
+                p[2],
+                list(&v[..4], 4)
+            )
+        }
+        Err(e) => format!("not a pose ({e}) {}", list(v, 4)),
+    }
 }
 
 fn mode(m: u32) -> &'static str {
@@ -538,5 +543,24 @@ mod tests {
             "{}",
             s.human()
         );
+    }
+
+    #[test]
+    fn what_is_no_pose_is_said_so_with_its_numbers() {
+        // a state never written (all zeros), and a rotation of norm 2
+        let zero = pose(&[0.0; 8]);
+        assert!(
+            zero.starts_with("not a pose (the primary part has norm 0"),
+            "{zero}"
+        );
+        let twice = pose(&[2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(
+            twice.contains("norm 2")
+                && twice.ends_with("[2.0000 0.0000 0.0000 0.0000 0.0000 0.0000 0.0000 0.0000]"),
+            "{twice}"
+        );
+        let nan = pose(&[f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!(nan.contains("not finite"), "{nan}");
+        assert!(!RobotState::default().human().contains("p=("));
     }
 }

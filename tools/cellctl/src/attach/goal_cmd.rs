@@ -7,7 +7,7 @@ use bus::{CompliantReference, Goal};
 use cell::config::{CellConfig, SupervisorSection};
 use cell::goal::{GoalLimits, GoalTrajectory};
 use clap::Args;
-use dq::{DualQuat, UnitDualQuat, UnitQuat, Vec3, Vec8};
+use dq::{DualQuat, UnitDualQuat, UnitQuat, Vec3};
 use model::{DhConvention, Robot};
 
 use super::{CellArg, attach, emit, input, parse_numbers, port_error};
@@ -25,7 +25,7 @@ pub const FALLBACK_REACH_M: f64 = 1.2;
 cellctl goal --dq 0,1,0,0,0,0,0.25,-0.3\n\n\
 Refused before anything is sent (exit 2): a value that is not a finite number, a rotation \
 vector of norm >= 2 pi, a duration <= 0, a pose that is not a unit dual quaternion (within \
-1e-6), a position outside the robot's reach sphere (from the robot description of --config; \
+1e-6; one within it is sent normalized), a position outside the robot's reach sphere (from the robot description of --config; \
 1.2 m about the base if it cannot be read) or outside the supervisor's workspace box \
 (supervisor.workspace of --config), and a move that the minimum-jerk timing would make faster \
 than the supervisor's end-effector speeds (supervisor.linear_speed, angular_speed) from the \
@@ -172,13 +172,20 @@ pub fn validate(
         }
         (None, Some(d)) => {
             let v = parse_numbers("--dq", d, 8)?;
-            let x = DualQuat::from_vec8(&Vec8::from_column_slice(&v));
-            UnitDualQuat::try_new(x, 1e-6).map_err(|e| {
-                input(format!(
-                    "--dq: not a unit dual quaternion within 1e-6 ({e}); |r| = 1 and r . d = 0 \
-                     are required"
-                ))
-            })?
+            let v: [f64; 8] = v
+                .try_into()
+                .map_err(|_| input("--dq: 8 numbers are required"))?;
+            let x = DualQuat::from_array(&v);
+            // typed numbers: within 1e-6 of unit, then sent normalized, so that the goal on the
+            // bus is a pose within dq::POSE_TOLERANCE as every reader checks
+            UnitDualQuat::try_new(x, 1e-6)
+                .and_then(|_| UnitDualQuat::new_normalize(x))
+                .map_err(|e| {
+                    input(format!(
+                        "--dq: not a unit dual quaternion within 1e-6 ({e}); |r| = 1 and \
+                         r . d = 0 are required"
+                    ))
+                })?
         }
         _ => return Err(input("give exactly one of --pose and --dq")),
     };
@@ -198,10 +205,9 @@ pub fn validate(
             reach.source
         )));
     }
-    let v = x.vec8();
     Ok(Goal {
         kind: Goal::KIND_TARGET,
-        x: core::array::from_fn(|k| v[k]),
+        x: x.to_array(),
         duration_s: duration,
         ..Goal::default()
     })
@@ -221,8 +227,12 @@ pub fn check_limits(
     limits: &GoalLimits,
     source: &str,
 ) -> Result<(), CliError> {
-    let target = DualQuat::from_vec8(&Vec8::from_column_slice(x));
-    let p = UnitDualQuat::new_unchecked(target).translation();
+    let to = UnitDualQuat::try_from_array(x).map_err(|e| {
+        input(format!(
+            "goal refused: its pose is not a unit dual quaternion ({e})"
+        ))
+    })?;
+    let p = to.translation();
     for (axis, &(lo, hi)) in limits.workspace.iter().enumerate() {
         if !(p[axis] >= lo && p[axis] <= hi) {
             return Err(input(format!(
@@ -235,17 +245,15 @@ pub fn check_limits(
     let Some(from) = from else {
         return Ok(());
     };
-    let from = DualQuat::from_vec8(&Vec8::from_column_slice(from));
-    let Ok(from) = UnitDualQuat::try_new(from, 1e-6) else {
+    let Ok(from) = UnitDualQuat::try_from_array(from) else {
         // not a pose to start from: the admittance checks the move again
         return Ok(());
     };
     let mut trajectory = GoalTrajectory::hold(from);
     let needed = trajectory
-        .move_to_within(&target, duration, limits)
+        .move_to_within(&to.dual_quat(), duration, limits)
         .map_err(|e| input(format!("{e} ({source})")))?;
     if needed > duration {
-        let to = UnitDualQuat::new_unchecked(target);
         let distance = (to.translation() - from.translation()).norm();
         let y = (from.inverse() * to).log();
         let angle = 2.0 * y.primary.norm();
@@ -372,7 +380,7 @@ mod tests {
         let r = lwr();
         let g = validate(Some("0.4,0,0.6,0,0,0"), None, 2.0, &r).unwrap();
         assert_eq!(g.kind, Goal::KIND_TARGET);
-        let x = UnitDualQuat::new_unchecked(DualQuat::from_vec8(&Vec8::from_column_slice(&g.x)));
+        let x = UnitDualQuat::try_from_array(&g.x).unwrap();
         assert!((x.translation() - Vec3::new(0.4, 0.0, 0.6)).norm() < 1e-12);
         // rotation vector pi about x
         let g = validate(Some("0.4,0,0.6,3.141592653589793,0,0"), None, 2.0, &r).unwrap();
@@ -390,14 +398,17 @@ mod tests {
         }
         assert!(validate(Some("0,0,0.8,0,0,0"), None, 1.0, &r).is_ok());
         assert!(validate(None, Some("1,0,0,0,0,0.2,0,0.3"), 1.0, &r).is_ok());
+        // off unit by 3e-7, as typed numbers are: accepted, and sent as a pose every reader takes
+        let g = validate(None, Some("0.6,0,0,0.8000004,0,0.2,0.1,0"), 1.0, &r).unwrap();
+        let x = UnitDualQuat::try_from_array(&g.x).unwrap();
+        let typed = [0.6, 0.0, 0.0, 0.800_000_4, 0.0, 0.2, 0.1, 0.0];
+        assert!(UnitDualQuat::try_from_array(&typed).is_err());
+        for (sent, typed) in x.to_array().iter().zip(typed) {
+            assert!((sent - typed).abs() < 1e-6, "{:?}", g.x);
+        }
         assert!(validate(None, Some("1,0,0,0.1,0,0.2,0,0.3"), 1.0, &r).is_err());
         assert!(validate(None, Some("2,0,0,0,0,0,0,0"), 1.0, &r).is_err());
         assert!(validate(None, None, 1.0, &r).is_err());
-    }
-
-    fn vec8_of(x: &UnitDualQuat) -> [f64; 8] {
-        let v = x.vec8();
-        core::array::from_fn(|k| v[k])
     }
 
     #[test]
@@ -408,17 +419,23 @@ mod tests {
             let r = UnitQuat::exp(&Vec3::new(3.0, 0.0, 0.0).scale(0.5));
             UnitDualQuat::from_rotation_translation(&r, &Vec3::new(p[0], p[1], p[2]))
         };
-        let from = vec8_of(&at([0.3, 0.0, 0.6]));
+        let from = UnitDualQuat::to_array(&at([0.3, 0.0, 0.6]));
         // inside the box, slow enough: sent
-        let near = vec8_of(&at([0.3, 0.1, 0.6]));
+        let near = UnitDualQuat::to_array(&at([0.3, 0.1, 0.6]));
         assert!(check_limits(&near, Some(&from), 2.0, &limits, "test").is_ok());
         // below the box's floor (z >= -0.5 by default): refused, naming z and the box
-        let e = check_limits(&vec8_of(&at([0.3, 0.0, -0.6])), None, 5.0, &limits, "test")
-            .unwrap_err()
-            .to_string();
+        let e = check_limits(
+            &UnitDualQuat::to_array(&at([0.3, 0.0, -0.6])),
+            None,
+            5.0,
+            &limits,
+            "test",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("z = -0.600") && e.contains("[-0.5, 1.5]"), "{e}");
         // 0.5 m in 1 s: minimum jerk peaks at 0.94 m/s > 0.25 m/s; the shortest is 3.75 s
-        let far = vec8_of(&at([0.3, 0.5, 0.6]));
+        let far = UnitDualQuat::to_array(&at([0.3, 0.5, 0.6]));
         let e = check_limits(&far, Some(&from), 1.0, &limits, "test")
             .unwrap_err()
             .to_string();

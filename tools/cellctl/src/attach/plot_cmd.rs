@@ -219,9 +219,8 @@ fn translation(v: &Value, key: &str) -> Option<[f64; 3]> {
     for (o, i) in x.iter_mut().zip(a) {
         *o = i.as_f64()?;
     }
-    let p =
-        dq::UnitDualQuat::new_unchecked(dq::DualQuat::from_vec8(&dq::Vec8::from_column_slice(&x)))
-            .translation();
+    // eight numbers that are no pose are no point of the curve, as an invalid message is not
+    let p = dq::UnitDualQuat::try_from_array(&x).ok()?.translation();
     Some([p[0], p[1], p[2]])
 }
 
@@ -479,6 +478,10 @@ mod tests {
         let v = serde_json::json!({"pose": [1.0, 0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0]});
         let p = translation(&v, "pose").unwrap();
         assert!((p[0] - 0.2).abs() < 1e-12 && p[1].abs() < 1e-12);
+        assert!(translation(&v, "x").is_none());
+        // no pose: no point
+        let v = serde_json::json!({"pose": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "x": [1.0, 0.0, 0.0, 0.0, 0.5, 0.1, 0.0, 0.0]});
+        assert!(translation(&v, "pose").is_none());
         assert!(translation(&v, "x").is_none());
     }
 
