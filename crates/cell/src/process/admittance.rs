@@ -10,9 +10,10 @@ use bus::{
     AdmittanceEnergy, AdmittanceGains, Cell, CompliantReference, CycleStats, FtSample, Goal,
     Heartbeat, OperatorCommand, Process, RobotState, WrenchState,
 };
+use dq::{DualQuat, UnitDualQuat};
 use wrench::{RawSample, WrenchPipeline};
 
-use super::{CoreError, ProcessError, dual_quat_of, vec8_of};
+use super::{CoreError, ProcessError};
 use crate::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
 use crate::link::shm::LOCKSTEP_TIMEOUT;
 use crate::link::{open_netft_driver, run_netft_driver};
@@ -187,8 +188,11 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
             pending_goal = None;
             // within the supervisor's workspace and speeds: refused outside, slowed down
             // when too fast
-            let result = if g.kind == Goal::KIND_TARGET {
-                goal.move_to_within(&dual_quat_of(&g.x), g.duration_s, &goal_limits)
+            // the goal's pose is a pose, checked as one (refused with the reason otherwise)
+            let result = match UnitDualQuat::try_from_array(&g.x) {
+                Err(e) => Err(format!("goal refused: its pose is not one ({e})")),
+                Ok(x) if g.kind == Goal::KIND_TARGET => goal
+                    .move_to_within(&x.dual_quat(), g.duration_s, &goal_limits)
                     .map(|used| {
                         if used > g.duration_s {
                             tracing::warn!(
@@ -198,13 +202,15 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
                             );
                         }
                     })
-            } else {
-                goal.set_sample_within(
-                    &dual_quat_of(&g.x),
-                    &dual_quat_of(&g.dx),
-                    &dual_quat_of(&g.ddx),
-                    &goal_limits,
-                )
+                    .map_err(|e| e.to_string()),
+                Ok(x) => goal
+                    .set_sample_within(
+                        &x.dual_quat(),
+                        &DualQuat::from_array(&g.dx),
+                        &DualQuat::from_array(&g.ddx),
+                        &goal_limits,
+                    )
+                    .map_err(|e| e.to_string()),
             };
             if let Err(e) = result {
                 tracing::warn!("admittance: {e}");
@@ -270,11 +276,11 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
         let r = CompliantReference {
             // stamped with the servo cycle it answers (lockstep counts ages in cycles)
             header: bus::Header::new(state.header.sequence, now_ns, out.valid),
-            x: vec8_of(&out.reference.x.dual_quat()),
-            dx: vec8_of(&out.reference.dx),
-            ddx: vec8_of(&out.reference.ddx),
+            x: out.reference.x.to_array(),
+            dx: out.reference.dx.to_array(),
+            ddx: out.reference.ddx.to_array(),
             valid_for_ns: ap.reference_horizon_ns,
-            goal: vec8_of(&out.desired.x.dual_quat()),
+            goal: out.desired.x.to_array(),
             wrench_sequence: last_seq.unwrap_or(0),
         };
         if r.all_finite() {

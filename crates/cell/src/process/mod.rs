@@ -38,14 +38,3 @@ pub use error::{CoreError, ProcessError};
 pub use servo::run_servo;
 pub use sim::{RESUME_WAIT, run_sim};
 pub use supervisor::run_supervisor;
-
-use dq::{DualQuat, Vec8};
-
-fn dual_quat_of(v: &[f64; 8]) -> DualQuat {
-    DualQuat::from_vec8(&Vec8::from_column_slice(v))
-}
-
-fn vec8_of(x: &DualQuat) -> [f64; 8] {
-    let v = x.vec8();
-    core::array::from_fn(|k| v[k])
-}

@@ -10,9 +10,9 @@ use bus::{
     SupervisorCommand,
 };
 use control::admittance::PoseTrajectory;
-use dq::UnitDualQuat;
+use dq::{DualQuat, UnitDualQuat};
 
-use super::{ProcessError, dual_quat_of, vec8_of};
+use super::ProcessError;
 use crate::link::{self, Pace, Received, shm::LOCKSTEP_TIMEOUT};
 use crate::plan::Plan;
 use crate::servo::{ServoCore, ServoInput, ServoMode};
@@ -175,7 +175,7 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         state.qd[..n].copy_from_slice(qd_hat);
         // the pose at this measurement (the core's is of the last cycle), in both modes
         if let Ok(x) = model::kinematics::forward_kinematics(chain, &mut pose_data, q) {
-            state.pose = vec8_of(&x.dual_quat());
+            state.pose = x.to_array();
         }
         state.cycle = link.cycle_stats();
         state.header = bus::Header::new(k, now_ns, true);
@@ -183,11 +183,14 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         feed.take(k, &mut references, &mut reference);
         let input_reference = reference.map(|r| {
             let age_ns = feed.age_ns(&r, k, now_ns, period_ns);
-            let fresh = r.header.is_valid() && r.all_finite() && age_ns <= r.valid_for_ns;
+            // x_c is a pose, checked as one; a reference whose x_c is not is not followed
+            let x = UnitDualQuat::try_from_array(&r.x);
+            let fresh =
+                r.header.is_valid() && r.all_finite() && x.is_ok() && age_ns <= r.valid_for_ns;
             let traj = PoseTrajectory {
-                x: UnitDualQuat::new_unchecked(dual_quat_of(&r.x)),
-                dx: dual_quat_of(&r.dx),
-                ddx: dual_quat_of(&r.ddx),
+                x: x.unwrap_or(UnitDualQuat::IDENTITY),
+                dx: DualQuat::from_array(&r.dx),
+                ddx: DualQuat::from_array(&r.ddx),
             };
             (traj, fresh)
         });

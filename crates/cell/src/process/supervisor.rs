@@ -10,7 +10,7 @@ use bus::{
 };
 use dq::UnitDualQuat;
 
-use super::{ProcessError, dual_quat_of};
+use super::ProcessError;
 use crate::plan::Plan;
 use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop};
 use crate::supervisor::{HoldReason, Observer, SupervisorCore, Verdict, Watched};
@@ -74,13 +74,17 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
         {
             seen_ns[0] = Some(s.header.timestamp_ns);
             if s.mode != RobotState::STARTING {
-                let x = UnitDualQuat::new_unchecked(dual_quat_of(&s.pose));
-                observe.state(
-                    &mut core,
-                    s.header.sequence,
-                    (&s.q[..n], &s.qd[..n], &s.tau[..n]),
-                    &x,
-                );
+                // a pose that is not one cannot be checked against the workspace: the same
+                // reaction as a value that is not finite
+                match UnitDualQuat::try_from_array(&s.pose) {
+                    Ok(x) => observe.state(
+                        &mut core,
+                        s.header.sequence,
+                        (&s.q[..n], &s.qd[..n], &s.tau[..n]),
+                        &x,
+                    ),
+                    Err(_) => core.not_finite(Watched::State as u32),
+                }
             }
         }
         // the reference: finite, and how far the admittance has bent x_d
@@ -95,9 +99,13 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
         } else if let Some(r) = newest_ref {
             seen_ns[1] = Some(r.header.timestamp_ns);
             if r.header.is_valid() {
-                let x_c = UnitDualQuat::new_unchecked(dual_quat_of(&r.x));
-                let x_d = UnitDualQuat::new_unchecked(dual_quat_of(&r.goal));
-                observe.reference(&mut core, &x_c, &x_d);
+                match (
+                    UnitDualQuat::try_from_array(&r.x),
+                    UnitDualQuat::try_from_array(&r.goal),
+                ) {
+                    (Ok(x_c), Ok(x_d)) => observe.reference(&mut core, &x_c, &x_d),
+                    _ => core.not_finite(Watched::Reference as u32),
+                }
             }
         }
         // the wrench: magnitude, rate against the last cycle's, samples the pipeline refused
