@@ -10,6 +10,7 @@ pub mod dynamic;
 pub mod filter;
 pub mod kinematic;
 pub mod linalg;
+pub mod motion;
 pub mod params;
 pub mod task_space;
 

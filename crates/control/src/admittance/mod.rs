@@ -20,12 +20,14 @@ mod aclog;
 mod aclog_only;
 mod aclog_twist;
 pub mod free_body;
+mod law;
 mod whole_body;
 
 pub use acim::{AcIm, AcImParams, acim_stiffness_wrench};
 pub use aclog::{AcLog, AcLogParams, aclog_stiffness_matrix, aclog_stiffness_wrench};
 pub use aclog_only::{AcLogOnly, AcLogOnlyParams};
 pub use aclog_twist::{AcLogTwist, TwistAdmittanceInput};
+pub use law::AdmittanceLaw;
 pub use whole_body::{WholeBodyAdmittance, WholeBodyAdmittanceInput, WholeBodyCompliant};
 
 use core::fmt;
