@@ -152,6 +152,11 @@ impl OuterLoop {
         }
     }
 
+    /// The integral at zero.
+    fn reset(&mut self) {
+        self.integral.iter_mut().for_each(|v| *v = 0.0);
+    }
+
     /// Keeps the integral, for [`OuterLoop::restore`] when a step is refused.
     fn save(&mut self) {
         self.saved.copy_from_slice(&self.integral);
@@ -424,6 +429,13 @@ impl Adaptive {
             bounds: (0.0, 0.0),
             params,
         })
+    }
+
+    /// Back to the state it was built in: the estimates at their initial values `a(0)`, the
+    /// integral of `q_e` at zero.
+    pub fn reset(&mut self) {
+        self.estimates.copy_from_slice(&self.params.initial);
+        self.outer.reset();
     }
 
     /// The current estimates `a_hat`.

@@ -4,6 +4,11 @@
 //! Every controller is a plain value: validated parameters, internal state, and
 //! `step(&mut self, input, dt) -> output`. No clock, no I/O, no allocation in `step`; time
 //! comes in as `dt`. The same step runs in a test, in the simulator and on the robot.
+//!
+//! The closed sets the code above dispatches over, each built from its parameter set as the
+//! cell's configuration writes it: [`admittance::AdmittanceController`] (ACLog, ACLogOnly,
+//! ACIm, from [`admittance::AdmittanceLaw`]) and [`motion::MotionController`] (the
+//! second-order kinematic controller, TPID, TIDFL, TAC, from [`motion::InnerLoop`]).
 
 pub mod admittance;
 pub mod dynamic;

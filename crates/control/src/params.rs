@@ -8,7 +8,7 @@ use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
 /// Why a parameter was refused.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ParamError {
     /// A number is NaN or infinite.
     NotFinite {

@@ -150,6 +150,17 @@ impl TaskSpaceController {
         })
     }
 
+    /// Which law, TIDFL or TPID.
+    #[must_use]
+    pub fn law(&self) -> TaskLaw {
+        self.law
+    }
+
+    /// Back to the state it was built in: the integral of `vec8 x_e` at zero.
+    pub fn reset(&mut self) {
+        self.integral = [0.0; 8];
+    }
+
     /// The joint torques at `(q, qd)` tracking the pose trajectory.
     pub fn step(
         &mut self,
@@ -258,6 +269,13 @@ impl TaskAdaptive {
     #[must_use]
     pub fn adaptive(&self) -> &crate::dynamic::Adaptive {
         &self.adaptive
+    }
+
+    /// Back to the state it was built in: the integral of `vec8 x_e` at zero and the
+    /// estimates at their initial values.
+    pub fn reset(&mut self) {
+        self.integral = [0.0; 8];
+        self.adaptive.reset();
     }
 
     /// The joint torques at `(q, qd)` tracking the pose trajectory, then the adaptation step.

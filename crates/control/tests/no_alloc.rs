@@ -193,6 +193,36 @@ fn no_controller_step_allocates() {
         qd: &qref,
         qdd: &qref,
     };
+    // the closed sets, every variant
+    let mut set_aclog = control::admittance::AdmittanceController::AcLog(aclog.clone());
+    let mut set_only = control::admittance::AdmittanceController::AcLogOnly(only.clone());
+    let mut set_acim = control::admittance::AdmittanceController::AcIm(acim.clone());
+    let set_wrench = input.wrench;
+    let mut motion: Vec<control::motion::MotionController> = [
+        control::motion::InnerLoop::default_kinematic(),
+        control::motion::InnerLoop::Tpid {
+            kp: 25.0,
+            kd: 10.0,
+            ki: 10.0,
+        },
+        control::motion::InnerLoop::Tidfl {
+            kp: 25.0,
+            kd: 10.0,
+            ki: 10.0,
+        },
+        control::motion::InnerLoop::Tac {
+            kp: 25.0,
+            kd: 10.0,
+            ki: 10.0,
+            alpha: 0.5,
+            rate: 0.1,
+            initial: vec![0.05; 7],
+        },
+    ]
+    .iter()
+    .map(|inner| control::motion::MotionController::new(inner, &chain).unwrap())
+    .collect();
+    let (mut q_cmd, mut qd_cmd) = (q, qd);
     let dt = 1e-3;
     type Call<'a> = Box<dyn FnMut() + 'a>;
     let mut calls: Vec<(&str, Call)> = vec![
@@ -292,6 +322,42 @@ fn no_controller_step_allocates() {
                 wb_kin
                     .step(&bazar, &q_wb, &qd_wb, &desired, &desired, dt)
                     .unwrap();
+            }),
+        ),
+        (
+            "admittance set: aclog",
+            Box::new(|| {
+                set_aclog.step(&input, dt).unwrap();
+                set_aclog.step_displacement(&set_wrench, dt).unwrap();
+                let _ = (set_aclog.energy(), set_aclog.state());
+            }),
+        ),
+        (
+            "admittance set: aclog_only",
+            Box::new(|| {
+                set_only.step(&input, dt).unwrap();
+                set_only.step_displacement(&set_wrench, dt).unwrap();
+                let _ = (set_only.energy(), set_only.state());
+            }),
+        ),
+        (
+            "admittance set: acim",
+            Box::new(|| {
+                set_acim.step(&input, dt).unwrap();
+                set_acim.step_displacement(&set_wrench, dt).unwrap();
+                let _ = (set_acim.energy(), set_acim.state());
+            }),
+        ),
+        (
+            "motion set: every law",
+            Box::new(|| {
+                for m in motion.iter_mut() {
+                    m.step(&chain, &q, &qd, &desired, dt).unwrap();
+                    if !m.is_torque() {
+                        m.step_position(&chain, &mut q_cmd, &mut qd_cmd, &desired, dt)
+                            .unwrap();
+                    }
+                }
             }),
         ),
     ];

@@ -110,6 +110,13 @@ impl AcLog {
         self.zeta = zeta;
     }
 
+    /// New parameters (a gain change), the state (`x_cd` and `zeta`) kept as it is: the compliant
+    /// pose does not jump.
+    pub fn set_params(&mut self, params: AcLogParams) {
+        self.inertia_inv = params.inertia.inverse();
+        self.params = params;
+    }
+
     /// The parameters.
     #[must_use]
     pub fn params(&self) -> &AcLogParams {

@@ -54,6 +54,13 @@ impl AcLogOnly {
         self.y_dot = y_dot;
     }
 
+    /// New parameters (a gain change), the state (`y` and `dy`) kept as it is: the compliant
+    /// pose does not jump.
+    pub fn set_params(&mut self, params: AcLogOnlyParams) {
+        self.inertia_inv = params.inertia.inverse();
+        self.params = params;
+    }
+
     /// The parameters.
     #[must_use]
     pub fn params(&self) -> &AcLogOnlyParams {

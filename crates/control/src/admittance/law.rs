@@ -1,7 +1,12 @@
 //! The admittance law as written in the cell's configuration (`[admittance.law]`): which law,
-//! with its gains as diagonals.
+//! with its gains as diagonals; and what refuses it when the law is built.
+
+use core::fmt;
 
 use serde::{Deserialize, Serialize};
+
+use super::{AcImParams, AcLogOnlyParams, AcLogParams};
+use crate::params::{ParamError, Spd3, Spd6};
 
 /// Which law, with its parameters (section 4.1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +46,16 @@ pub enum AdmittanceLaw {
 }
 
 impl AdmittanceLaw {
+    /// Which of the laws it is.
+    #[must_use]
+    pub fn kind(&self) -> AdmittanceKind {
+        match self {
+            AdmittanceLaw::Aclog { .. } => AdmittanceKind::AcLog,
+            AdmittanceLaw::AclogOnly { .. } => AdmittanceKind::AcLogOnly,
+            AdmittanceLaw::Acim { .. } => AdmittanceKind::AcIm,
+        }
+    }
+
     /// E11's parameters (5.5.3): `M_d = 1.5 I`, `B_d = 200 I`, `K_p = K_phi = 20 I`.
     #[must_use]
     pub fn default_aclog() -> AdmittanceLaw {
@@ -70,5 +85,152 @@ impl AdmittanceLaw {
             } => force.abs() / min(stiffness_translation),
             AdmittanceLaw::AclogOnly { stiffness, .. } => 4.0 * force.abs() / min(&stiffness[3..]),
         }
+    }
+}
+
+/// One of the cell's admittance laws, without its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AdmittanceKind {
+    /// ACLog (4.20), with the unwinding switch (4.24).
+    AcLog,
+    /// ACLogOnly (4.2).
+    AcLogOnly,
+    /// ACIm (D.1).
+    AcIm,
+}
+
+impl AdmittanceKind {
+    /// Its name in the configuration (`law = "..."`).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            AdmittanceKind::AcLog => "aclog",
+            AdmittanceKind::AcLogOnly => "aclog_only",
+            AdmittanceKind::AcIm => "acim",
+        }
+    }
+}
+
+impl fmt::Display for AdmittanceKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Why an [`AdmittanceLaw`] could not be built: the key whose diagonal is not a symmetric
+/// positive definite matrix, and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AdmittanceLawError {
+    /// `inertia` (`M_d`).
+    Inertia(ParamError),
+    /// `damping` (`B_d`).
+    Damping(ParamError),
+    /// `stiffness_rotation` (`K_phi`).
+    StiffnessRotation(ParamError),
+    /// `stiffness_translation` (`K_p`).
+    StiffnessTranslation(ParamError),
+    /// `stiffness` (`K_d`, ACLogOnly).
+    Stiffness(ParamError),
+}
+
+impl AdmittanceLawError {
+    /// The key of `[admittance.law]` that was refused.
+    #[must_use]
+    pub fn key(&self) -> &'static str {
+        match self {
+            AdmittanceLawError::Inertia(_) => "inertia",
+            AdmittanceLawError::Damping(_) => "damping",
+            AdmittanceLawError::StiffnessRotation(_) => "stiffness_rotation",
+            AdmittanceLawError::StiffnessTranslation(_) => "stiffness_translation",
+            AdmittanceLawError::Stiffness(_) => "stiffness",
+        }
+    }
+
+    /// Why it was refused.
+    #[must_use]
+    pub fn cause(&self) -> &ParamError {
+        match self {
+            AdmittanceLawError::Inertia(e)
+            | AdmittanceLawError::Damping(e)
+            | AdmittanceLawError::StiffnessRotation(e)
+            | AdmittanceLawError::StiffnessTranslation(e)
+            | AdmittanceLawError::Stiffness(e) => e,
+        }
+    }
+}
+
+impl fmt::Display for AdmittanceLawError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.key(), self.cause())
+    }
+}
+
+impl std::error::Error for AdmittanceLawError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(self.cause())
+    }
+}
+
+/// A law's validated parameters, one variant per law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum ValidatedLaw {
+    Log(AcLogParams),
+    LogOnly(AcLogOnlyParams),
+    Im(AcImParams),
+}
+
+fn spd6(
+    v: &[f64; 6],
+    key: fn(ParamError) -> AdmittanceLawError,
+) -> Result<Spd6, AdmittanceLawError> {
+    Spd6::diagonal(*v).map_err(key)
+}
+
+fn spd3(
+    v: &[f64; 3],
+    key: fn(ParamError) -> AdmittanceLawError,
+) -> Result<Spd3, AdmittanceLawError> {
+    Spd3::diagonal(*v).map_err(key)
+}
+
+impl AdmittanceLaw {
+    /// The diagonals as validated matrices (ACLog with its unwinding switch on), the first
+    /// refused key in the order of the configuration otherwise.
+    pub(crate) fn validated(&self) -> Result<ValidatedLaw, AdmittanceLawError> {
+        use AdmittanceLawError as E;
+        Ok(match self {
+            AdmittanceLaw::Aclog {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            } => ValidatedLaw::Log(AcLogParams {
+                inertia: spd6(inertia, E::Inertia)?,
+                damping: spd6(damping, E::Damping)?,
+                stiffness_rotation: spd3(stiffness_rotation, E::StiffnessRotation)?,
+                stiffness_translation: spd3(stiffness_translation, E::StiffnessTranslation)?,
+                unwinding_switch: true,
+            }),
+            AdmittanceLaw::AclogOnly {
+                inertia,
+                damping,
+                stiffness,
+            } => ValidatedLaw::LogOnly(AcLogOnlyParams {
+                inertia: spd6(inertia, E::Inertia)?,
+                damping: spd6(damping, E::Damping)?,
+                stiffness: spd6(stiffness, E::Stiffness)?,
+            }),
+            AdmittanceLaw::Acim {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            } => ValidatedLaw::Im(AcImParams {
+                inertia: spd6(inertia, E::Inertia)?,
+                damping: spd6(damping, E::Damping)?,
+                stiffness_rotation: spd3(stiffness_rotation, E::StiffnessRotation)?,
+                stiffness_translation: spd3(stiffness_translation, E::StiffnessTranslation)?,
+            }),
+        })
     }
 }

@@ -7,6 +7,9 @@
 //! by (4.3)-(4.5): `x_c = x_d x_cd^*`. [`AcLogOnly`] integrates the log of `x_cd` directly
 //! (4.1)-(4.2); [`AcLog`] (4.20) and [`AcIm`] (D.1) integrate the dual velocity `zeta^c_cd`.
 //!
+//! [`AdmittanceController`] is the closed set of these three, built from [`AdmittanceLaw`], the
+//! parameter set as the cell's configuration writes it (`[admittance.law]`).
+//!
 //! # Integration
 //!
 //! Semi-implicit Euler at the step `dt`: the velocity first, then the pose with the new
@@ -19,6 +22,7 @@ mod acim;
 mod aclog;
 mod aclog_only;
 mod aclog_twist;
+mod controller;
 pub mod free_body;
 mod law;
 mod whole_body;
@@ -27,7 +31,8 @@ pub use acim::{AcIm, AcImParams, acim_stiffness_wrench};
 pub use aclog::{AcLog, AcLogParams, aclog_stiffness_matrix, aclog_stiffness_wrench};
 pub use aclog_only::{AcLogOnly, AcLogOnlyParams};
 pub use aclog_twist::{AcLogTwist, TwistAdmittanceInput};
-pub use law::AdmittanceLaw;
+pub use controller::{AdmittanceController, AdmittanceGainError};
+pub use law::{AdmittanceKind, AdmittanceLaw, AdmittanceLawError};
 pub use whole_body::{WholeBodyAdmittance, WholeBodyAdmittanceInput, WholeBodyCompliant};
 
 use core::fmt;
