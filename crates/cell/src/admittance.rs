@@ -6,12 +6,14 @@
 //! to `x_cd = x^* x_d`, at rest). A step without a valid wrench sample newer than
 //! `wrench_timeout` marks the reference invalid (the servo then holds): a compliant arm must not
 //! act on a wrench it no longer measures.
+//!
+//! The law is one of `control::admittance::AdmittanceController`, built from
+//! `[admittance.law]` ([`AdmittanceLaw`], re-exported from `control::admittance`).
 
 use control::admittance::{
-    AcIm, AcImParams, AcLog, AcLogOnly, AcLogOnlyParams, AcLogParams, AdmittanceInput,
+    AdmittanceController, AdmittanceGainError, AdmittanceInput, AdmittanceLawError,
     AdmittanceStepError, PoseTrajectory,
 };
-use control::{Spd3, Spd6};
 use dq::{PureDualQuat, UnitDualQuat, Vec6};
 use model::kinematics::forward_kinematics;
 use model::{ChainData, SerialChain};
@@ -21,125 +23,35 @@ use crate::goal::GoalTrajectory;
 
 pub use control::admittance::AdmittanceLaw;
 
-/// Why the law's parameters were refused.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LawError(pub String);
+/// Why the admittance core could not be built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AdmittanceConfigError {
+    /// `wrench_timeout_s` is not a finite number > 0.
+    WrenchTimeout {
+        /// The value given (s).
+        value: f64,
+    },
+    /// The law's parameters (`[admittance.law]`) were refused; the cause names the key.
+    Law(AdmittanceLawError),
+}
 
-impl core::fmt::Display for LawError {
+impl core::fmt::Display for AdmittanceConfigError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for LawError {}
-
-fn spd6(what: &str, v: &[f64; 6]) -> Result<Spd6, LawError> {
-    Spd6::diagonal(*v).map_err(|e| LawError(format!("{what}: {e}")))
-}
-
-fn spd3(what: &str, v: &[f64; 3]) -> Result<Spd3, LawError> {
-    Spd3::diagonal(*v).map_err(|e| LawError(format!("{what}: {e}")))
-}
-
-/// The law, built.
-#[derive(Clone, Debug)]
-enum Law {
-    Log(AcLog),
-    LogOnly(AcLogOnly),
-    Im(AcIm),
-}
-
-impl Law {
-    fn new(law: &AdmittanceLaw) -> Result<Law, LawError> {
-        Ok(match law {
-            AdmittanceLaw::Aclog {
-                inertia,
-                damping,
-                stiffness_rotation,
-                stiffness_translation,
-            } => Law::Log(AcLog::new(AcLogParams {
-                inertia: spd6("inertia", inertia)?,
-                damping: spd6("damping", damping)?,
-                stiffness_rotation: spd3("stiffness_rotation", stiffness_rotation)?,
-                stiffness_translation: spd3("stiffness_translation", stiffness_translation)?,
-                unwinding_switch: true,
-            })),
-            AdmittanceLaw::AclogOnly {
-                inertia,
-                damping,
-                stiffness,
-            } => Law::LogOnly(AcLogOnly::new(AcLogOnlyParams {
-                inertia: spd6("inertia", inertia)?,
-                damping: spd6("damping", damping)?,
-                stiffness: spd6("stiffness", stiffness)?,
-            })),
-            AdmittanceLaw::Acim {
-                inertia,
-                damping,
-                stiffness_rotation,
-                stiffness_translation,
-            } => Law::Im(AcIm::new(AcImParams {
-                inertia: spd6("inertia", inertia)?,
-                damping: spd6("damping", damping)?,
-                stiffness_rotation: spd3("stiffness_rotation", stiffness_rotation)?,
-                stiffness_translation: spd3("stiffness_translation", stiffness_translation)?,
-            })),
-        })
-    }
-
-    fn reset(&mut self, x_cd: UnitDualQuat) {
         match self {
-            Law::Log(a) => a.reset(x_cd, Vec6::zeros()),
-            Law::LogOnly(a) => a.reset(x_cd, Vec6::zeros()),
-            Law::Im(a) => a.reset(x_cd, Vec6::zeros()),
-        }
-    }
-
-    fn step(
-        &mut self,
-        input: &AdmittanceInput,
-        dt: f64,
-    ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        match self {
-            Law::Log(a) => a.step(input, dt),
-            Law::LogOnly(a) => a.step(input, dt),
-            Law::Im(a) => a.step(input, dt),
-        }
-    }
-
-    fn energy(&self) -> f64 {
-        match self {
-            Law::Log(a) => a.energy(),
-            Law::LogOnly(a) => a.energy(),
-            Law::Im(a) => a.energy(),
-        }
-    }
-
-    /// The displacement `x_cd` and the dual velocity `zeta` (vec6 `[omega; dp]`).
-    fn state(&self) -> (UnitDualQuat, Vec6) {
-        match self {
-            Law::Log(a) => (*a.displacement(), *a.dual_velocity()),
-            Law::LogOnly(a) => (a.displacement(), a.dual_velocity()),
-            Law::Im(a) => (*a.displacement(), *a.dual_velocity()),
-        }
-    }
-
-    /// The same law with new gains, in the state of `self` (ACLogOnly keeps `y` and `dy`).
-    fn with_gains_of(&self, next: Law) -> Result<Law, LawError> {
-        let mut next = next;
-        match (self, &mut next) {
-            (Law::Log(a), Law::Log(b)) => b.reset(*a.displacement(), *a.dual_velocity()),
-            (Law::Im(a), Law::Im(b)) => b.reset(*a.displacement(), *a.dual_velocity()),
-            (Law::LogOnly(a), Law::LogOnly(b)) => b.reset(a.displacement(), *a.log_rate()),
-            _ => {
-                return Err(LawError(
-                    "a gain set must be for the running law (the law itself is not switched while \
-                     running)"
-                        .into(),
-                ));
+            AdmittanceConfigError::WrenchTimeout { value } => {
+                write!(f, "wrench_timeout_s = {value}: must be > 0")
             }
+            AdmittanceConfigError::Law(e) => e.fmt(f),
         }
-        Ok(next)
+    }
+}
+
+impl std::error::Error for AdmittanceConfigError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            AdmittanceConfigError::WrenchTimeout { .. } => None,
+            AdmittanceConfigError::Law(e) => Some(e),
+        }
     }
 }
 
@@ -217,7 +129,7 @@ impl std::error::Error for AdmittanceCycleError {}
 pub struct AdmittanceCore {
     chain: SerialChain,
     data: ChainData,
-    law: Law,
+    law: AdmittanceController,
     pipeline: WrenchPipeline,
     goal: Option<GoalTrajectory>,
     wrench: PureDualQuat,
@@ -239,16 +151,16 @@ impl AdmittanceCore {
         law: &AdmittanceLaw,
         pipeline: WrenchPipeline,
         wrench_timeout: f64,
-    ) -> Result<AdmittanceCore, LawError> {
+    ) -> Result<AdmittanceCore, AdmittanceConfigError> {
         if !(wrench_timeout.is_finite() && wrench_timeout > 0.0) {
-            return Err(LawError(format!(
-                "wrench_timeout_s = {wrench_timeout}: must be > 0"
-            )));
+            return Err(AdmittanceConfigError::WrenchTimeout {
+                value: wrench_timeout,
+            });
         }
         Ok(AdmittanceCore {
             chain: chain.clone(),
             data: ChainData::new(chain),
-            law: Law::new(law)?,
+            law: AdmittanceController::new(law).map_err(AdmittanceConfigError::Law)?,
             pipeline,
             goal: None,
             wrench: PureDualQuat::ZERO,
@@ -265,16 +177,13 @@ impl AdmittanceCore {
 
     /// Replaces the law's gains by `law`'s, keeping its state (displacement and velocity), so
     /// that `x_c` does not jump. Refused, with the running gains kept, when `law` does not
-    /// validate or is another law. A gain change that raises the stored energy (a stiffer
-    /// spring while deflected) is energy the law generated: it is added to `generated`, where
-    /// the passivity monitor sees it.
-    pub fn set_gains(&mut self, law: &AdmittanceLaw) -> Result<(), LawError> {
-        let next = self.law.with_gains_of(Law::new(law)?)?;
+    /// validate, is another law or gives a non-finite energy. A gain change that raises the
+    /// stored energy (a stiffer spring while deflected) is energy the law generated: it is
+    /// added to `generated`, where the passivity monitor sees it.
+    pub fn set_gains(&mut self, law: &AdmittanceLaw) -> Result<(), AdmittanceGainError> {
+        let next = self.law.with_gains(law)?;
         let before = self.law.energy();
         let after = next.energy();
-        if !after.is_finite() {
-            return Err(LawError("the new gains give a non-finite energy".into()));
-        }
         self.law = next;
         self.generated += after - before;
         Ok(())
@@ -347,7 +256,7 @@ impl AdmittanceCore {
             // the start-up tare is in: start from the pose the arm is at now
             if self.goal.is_some() {
                 self.goal = Some(GoalTrajectory::hold(x));
-                self.law.reset(UnitDualQuat::IDENTITY);
+                self.law.reset_at_rest(UnitDualQuat::IDENTITY);
             }
         }
         // bumpless start: x_c = x, x_d = x unless a goal is set
@@ -358,7 +267,7 @@ impl AdmittanceCore {
             }
             None => {
                 let g = self.goal.insert(GoalTrajectory::hold(x));
-                self.law.reset(x.inverse() * g.sample().x);
+                self.law.reset_at_rest(x.inverse() * g.sample().x);
                 g
             }
         };
@@ -366,7 +275,7 @@ impl AdmittanceCore {
             // while the start-up tare runs, the desired and the compliant pose are where the arm
             // is (it may still be coming to rest): the first motion starts from there
             *goal = GoalTrajectory::hold(x);
-            self.law.reset(UnitDualQuat::IDENTITY);
+            self.law.reset_at_rest(UnitDualQuat::IDENTITY);
         }
         let desired = goal.sample();
         let wrench = if fresh {
@@ -417,7 +326,7 @@ impl AdmittanceCore {
         let x = *forward_kinematics(&self.chain, &mut self.data, q)
             .map_err(|_| AdmittanceCycleError::BadJoints)?;
         let x_d = self.goal.map_or(x, |g| g.sample().x);
-        self.law.reset(x.inverse() * x_d);
+        self.law.reset_at_rest(x.inverse() * x_d);
         Ok(())
     }
 }

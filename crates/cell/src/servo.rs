@@ -16,13 +16,15 @@
 //! start of the hold is kept by the joint PID. Leaving the hold needs a fresh valid reference;
 //! the admittance restarts bumpless from the measured pose, so the reference then starts where
 //! the arm is.
+//!
+//! The inner loop is one of `control::motion::MotionController`, built from `[servo.inner]`
+//! ([`InnerLoop`], re-exported from `control::motion`).
 
+use control::ParamError;
 use control::admittance::PoseTrajectory;
-use control::dynamic::{AdaptiveKind, AdaptiveParams, JointGains, JointReference, PidGravity};
+use control::dynamic::{JointGains, JointReference, PidGravity};
 use control::filter::JointFilter;
-use control::kinematic::{SecondOrderKinematic, SecondOrderParams};
-use control::task_space::{TaskAdaptive, TaskGains, TaskLaw, TaskSpaceController};
-use control::{ParamError, Spd6};
+use control::motion::{MotionController, MotionLawError, MotionOutput};
 use dq::UnitDualQuat;
 use model::kinematics::forward_kinematics;
 use model::{ChainData, SerialChain};
@@ -30,31 +32,50 @@ use model::{ChainData, SerialChain};
 pub use control::motion::InnerLoop;
 
 /// Why the servo's parameters were refused.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ServoConfigError(pub String);
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ServoConfigError {
+    /// `hold_deceleration` is not a finite number > 0 (rad/s^2).
+    HoldDeceleration {
+        /// The value given.
+        value: f64,
+    },
+    /// `hold_time_s` is not a finite number > 0 (s).
+    HoldTime {
+        /// The value given.
+        value: f64,
+    },
+    /// The inner loop's parameters (`[servo.inner]`) were refused; the cause names the key.
+    Inner(MotionLawError),
+    /// The hold's joint PID refused its gains for this chain.
+    Hold(ParamError),
+    /// `filter_alpha` is out of its range.
+    FilterAlpha(ParamError),
+}
 
 impl core::fmt::Display for ServoConfigError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            ServoConfigError::HoldDeceleration { value } => {
+                write!(f, "hold_deceleration = {value}: must be > 0 (rad/s^2)")
+            }
+            ServoConfigError::HoldTime { value } => {
+                write!(f, "hold_time_s = {value}: must be > 0 (s)")
+            }
+            ServoConfigError::Inner(e) => e.fmt(f),
+            ServoConfigError::Hold(e) => write!(f, "hold: {e}"),
+            ServoConfigError::FilterAlpha(e) => write!(f, "filter_alpha: {e}"),
+        }
     }
 }
 
-impl std::error::Error for ServoConfigError {}
-
-fn err(what: &str) -> impl Fn(ParamError) -> ServoConfigError + '_ {
-    move |e| ServoConfigError(format!("{what}: {e}"))
-}
-
-/// The built inner loop.
-#[derive(Clone, Debug)]
-enum Inner {
-    Kinematic {
-        law: Box<SecondOrderKinematic>,
-        speed_limit: f64,
-        acceleration_limit: f64,
-    },
-    Task(Box<TaskSpaceController>),
-    Tac(Box<TaskAdaptive>),
+impl std::error::Error for ServoConfigError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ServoConfigError::HoldDeceleration { .. } | ServoConfigError::HoldTime { .. } => None,
+            ServoConfigError::Inner(e) => Some(e),
+            ServoConfigError::Hold(e) | ServoConfigError::FilterAlpha(e) => Some(e),
+        }
+    }
 }
 
 /// The mode the servo is in.
@@ -125,7 +146,7 @@ pub struct ServoCommand {
 pub struct ServoCore {
     chain: SerialChain,
     data: ChainData,
-    inner: Inner,
+    inner: MotionController,
     hold_pid: PidGravity,
     filter: JointFilter,
     deceleration: f64,
@@ -136,7 +157,6 @@ pub struct ServoCore {
     pose: UnitDualQuat,
     q_hat: Vec<f64>,
     qd_hat: Vec<f64>,
-    next_qd: Vec<f64>,
     zeros: Vec<f64>,
     hold_time: f64,
     hold_qd0: Vec<f64>,
@@ -155,87 +175,19 @@ impl ServoCore {
     ) -> Result<ServoCore, ServoConfigError> {
         let n = chain.dof();
         if !(deceleration.is_finite() && deceleration > 0.0) {
-            return Err(ServoConfigError(format!(
-                "hold_deceleration = {deceleration}: must be > 0 (rad/s^2)"
-            )));
+            return Err(ServoConfigError::HoldDeceleration {
+                value: deceleration,
+            });
         }
-        let task_gains = |kp: f64, kd: f64, ki: f64| TaskGains {
-            joint: JointGains::uniform(n, kp, kd, ki, 1.0),
-            integral_limits: [1.0, 1.0, 1.0, 1.0, 0.06, 0.06, 0.06, 0.06],
-        };
-        let built = match inner {
-            InnerLoop::SecondOrderKinematic {
-                kp,
-                kd,
-                dissipation,
-                speed_limit,
-                acceleration_limit,
-            } => {
-                if !(speed_limit.is_finite() && *speed_limit > 0.0) {
-                    return Err(ServoConfigError(format!(
-                        "speed_limit = {speed_limit}: must be > 0 (rad/s)"
-                    )));
-                }
-                if !(acceleration_limit.is_finite() && *acceleration_limit > 0.0) {
-                    return Err(ServoConfigError(format!(
-                        "acceleration_limit = {acceleration_limit}: must be > 0 (rad/s^2)"
-                    )));
-                }
-                let params = SecondOrderParams {
-                    gain_p: Spd6::scaled_identity(*kp).map_err(err("kp"))?,
-                    gain_d: Spd6::scaled_identity(*kd).map_err(err("kd"))?,
-                    dissipation: *dissipation,
-                    unwinding_switch: true,
-                    rank_tolerance: 1e-9,
-                };
-                Inner::Kinematic {
-                    law: Box::new(
-                        SecondOrderKinematic::new(params, chain).map_err(err("kinematic"))?,
-                    ),
-                    speed_limit: *speed_limit,
-                    acceleration_limit: *acceleration_limit,
-                }
-            }
-            InnerLoop::Tpid { kp, kd, ki } => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tpid, task_gains(*kp, *kd, *ki), chain)
-                    .map_err(err("tpid"))?,
-            )),
-            InnerLoop::Tidfl { kp, kd, ki } => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tidfl, task_gains(*kp, *kd, *ki), chain)
-                    .map_err(err("tidfl"))?,
-            )),
-            InnerLoop::Tac {
-                kp,
-                kd,
-                ki,
-                alpha,
-                rate,
-                initial,
-            } => Inner::Tac(Box::new(
-                TaskAdaptive::new(
-                    task_gains(*kp, *kd, *ki),
-                    AdaptiveParams {
-                        gains: JointGains::uniform(n, *kp, *kd, *ki, 1.0),
-                        alpha: *alpha,
-                        rates: vec![*rate; n],
-                        initial: initial.clone(),
-                        kind: AdaptiveKind::Acd {
-                            return_rate: vec![1.0; n],
-                        },
-                    },
-                    chain,
-                )
-                .map_err(err("tac"))?,
-            )),
-        };
+        let built = MotionController::new(inner, chain).map_err(ServoConfigError::Inner)?;
         let hold_pid = PidGravity::new(JointGains::uniform(n, 100.0, 20.0, 0.0, 1.0), chain)
-            .map_err(err("hold"))?;
+            .map_err(ServoConfigError::Hold)?;
         Ok(ServoCore {
             chain: chain.clone(),
             data: ChainData::new(chain),
             inner: built,
             hold_pid,
-            filter: JointFilter::new(n, filter_alpha).map_err(err("filter_alpha"))?,
+            filter: JointFilter::new(n, filter_alpha).map_err(ServoConfigError::FilterAlpha)?,
             deceleration,
             command: ServoCommand {
                 q: vec![0.0; n],
@@ -249,7 +201,6 @@ impl ServoCore {
             pose: UnitDualQuat::IDENTITY,
             q_hat: vec![0.0; n],
             qd_hat: vec![0.0; n],
-            next_qd: vec![0.0; n],
             zeros: vec![0.0; n],
             hold_time: f64::INFINITY,
             hold_qd0: vec![0.0; n],
@@ -264,9 +215,7 @@ impl ServoCore {
     /// finite and positive.
     pub fn with_hold_time(mut self, hold_time: f64) -> Result<ServoCore, ServoConfigError> {
         if !(hold_time.is_finite() && hold_time > 0.0) {
-            return Err(ServoConfigError(format!(
-                "hold_time_s = {hold_time}: must be > 0 (s)"
-            )));
+            return Err(ServoConfigError::HoldTime { value: hold_time });
         }
         self.hold_time = hold_time;
         Ok(self)
@@ -390,63 +339,30 @@ impl ServoCore {
     }
 
     fn track(&mut self, reference: &PoseTrajectory, dt: f64) -> Result<(), HoldCause> {
-        match &mut self.inner {
-            Inner::Kinematic {
-                law,
-                speed_limit,
-                acceleration_limit,
-            } => {
-                let qdd = law
-                    .step(
-                        &self.chain,
-                        &self.command.q,
-                        &self.command.qd,
-                        reference,
-                        dt,
-                    )
-                    .map_err(|_| HoldCause::InnerLoop)?;
-                if !qdd.iter().all(|v| v.is_finite()) {
-                    return Err(HoldCause::InnerLoop);
-                }
-                // the speed limit scales the whole joint velocity, so the arm slows down along
-                // its path instead of leaving it (clamping each joint on its own bends the
-                // Cartesian path: 12 mm off a 5 cm move at 0.2 rad/s)
-                // the acceleration clamp scales the whole acceleration likewise
-                let a_scale = qdd
-                    .iter()
-                    .fold(1.0f64, |m, a| m.max(a.abs() / *acceleration_limit));
-                let mut worst: f64 = 1.0;
-                for ((qd, a), next) in self.command.qd.iter().zip(qdd).zip(self.next_qd.iter_mut())
-                {
-                    *next = qd + dt * a / a_scale;
-                    worst = worst.max(next.abs() / *speed_limit);
-                }
-                for ((qd, q), next) in self
-                    .command
-                    .qd
-                    .iter_mut()
-                    .zip(self.command.q.iter_mut())
-                    .zip(&self.next_qd)
-                {
-                    *qd = next / worst;
-                    *q += dt * *qd;
-                }
-            }
-            Inner::Task(c) => {
-                let tau = c
-                    .step(&self.chain, &self.q_hat, &self.qd_hat, reference, dt)
-                    .map_err(|_| HoldCause::InnerLoop)?;
-                self.command.tau.copy_from_slice(tau);
-            }
-            Inner::Tac(c) => {
-                let tau = c
-                    .step(&self.chain, &self.q_hat, &self.qd_hat, reference, dt)
-                    .map_err(|_| HoldCause::InnerLoop)?;
-                self.command.tau.copy_from_slice(tau);
-            }
-        }
         if self.command.torque {
+            // torque mode: the law on the filtered measurement
+            match self
+                .inner
+                .step(&self.chain, &self.q_hat, &self.qd_hat, reference, dt)
+                .map_err(|_| HoldCause::InnerLoop)?
+            {
+                MotionOutput::Torque(tau) => self.command.tau.copy_from_slice(tau),
+                MotionOutput::Acceleration(_) => return Err(HoldCause::InnerLoop),
+            }
             self.command.q.copy_from_slice(&self.q_hat);
+        } else {
+            // position mode: (4.36)-(4.37) on the commanded state, integrated with the speed
+            // and acceleration clamps, which scale the whole joint velocity and acceleration
+            // so that the arm slows down along its path instead of leaving it
+            self.inner
+                .step_position(
+                    &self.chain,
+                    &mut self.command.q,
+                    &mut self.command.qd,
+                    reference,
+                    dt,
+                )
+                .map_err(|_| HoldCause::InnerLoop)?;
         }
         Ok(())
     }
