@@ -352,7 +352,7 @@ fn near_pi_acim_is_much_slower_than_aclog() {
         law.reset(x0, Vec6::zeros());
         let dt = 1e-3;
         for k in 0..200_000 {
-            law.step(&PureDualQuat::ZERO, dt).unwrap();
+            law.step_displacement(&PureDualQuat::ZERO, dt).unwrap();
             let a = law.sample(0.0).x_cd.angle();
             if a.min(2.0 * PI - a) < 0.05 {
                 return (k + 1) as f64 * dt;

@@ -5,18 +5,11 @@
 
 use dq::{PureDualQuat, UnitDualQuat, Vec6};
 
-use super::{AcIm, AcLog, AcLogOnly, AdmittanceStepError};
+use super::{AdmittanceController, AdmittanceStepError};
 
-/// One of the three laws, ready to step.
-#[derive(Clone, Debug)]
-pub enum FreeBodyLaw {
-    /// ACLogOnly (4.2).
-    AcLogOnly(AcLogOnly),
-    /// ACLog (4.20).
-    AcLog(AcLog),
-    /// ACIm (D.1).
-    AcIm(AcIm),
-}
+/// One of the three laws, ready to step: the closed set of the admittance laws itself, whose
+/// [`AdmittanceController::step_displacement`] is the free body's step (`x_d = 1`).
+pub type FreeBodyLaw = AdmittanceController;
 
 /// The state reported at a sample time.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,42 +38,18 @@ pub struct FreeBodyRun {
     pub rotation_travelled: f64,
 }
 
-impl FreeBodyLaw {
-    /// Sets the initial displacement and dual velocity (`dy = E^-1 zeta` for ACLogOnly).
-    pub fn reset(&mut self, x_cd: UnitDualQuat, zeta: Vec6) {
-        match self {
-            FreeBodyLaw::AcLogOnly(c) => {
-                let y_dot = dq::differential::e_inv(&x_cd) * zeta;
-                c.reset(x_cd, y_dot);
-            }
-            FreeBodyLaw::AcLog(c) => c.reset(x_cd, zeta),
-            FreeBodyLaw::AcIm(c) => c.reset(x_cd, zeta),
-        }
-    }
-
+/// The free-body run of any admittance law of the set.
+impl AdmittanceController {
     /// The current sample.
     #[must_use]
     pub fn sample(&self, t: f64) -> FreeBodySample {
-        let (x_cd, zeta, energy) = match self {
-            FreeBodyLaw::AcLogOnly(c) => (c.displacement(), c.dual_velocity(), c.energy()),
-            FreeBodyLaw::AcLog(c) => (*c.displacement(), *c.dual_velocity(), c.energy()),
-            FreeBodyLaw::AcIm(c) => (*c.displacement(), *c.dual_velocity(), c.energy()),
-        };
+        let (x_cd, zeta) = self.state();
         FreeBodySample {
             t,
             x_cd,
             zeta,
             error_norm: (x_cd.log().vec6() * 2.0).norm(),
-            energy,
-        }
-    }
-
-    /// One step under the wrench in the compliant frame.
-    pub fn step(&mut self, wrench_c: &PureDualQuat, dt: f64) -> Result<(), AdmittanceStepError> {
-        match self {
-            FreeBodyLaw::AcLogOnly(c) => c.step_displacement(wrench_c, dt).map(|_| ()),
-            FreeBodyLaw::AcLog(c) => c.step_displacement(wrench_c, dt).map(|_| ()),
-            FreeBodyLaw::AcIm(c) => c.step_displacement(wrench_c, dt).map(|_| ()),
+            energy: self.energy(),
         }
     }
 
@@ -97,7 +66,7 @@ impl FreeBodyLaw {
         let mut samples = Vec::with_capacity(sample_times.len());
         let mut next = 0;
         let mut travelled = 0.0;
-        let mut take = |k: u64, law: &FreeBodyLaw, samples: &mut Vec<FreeBodySample>| {
+        let mut take = |k: u64, law: &AdmittanceController, samples: &mut Vec<FreeBodySample>| {
             while next < sample_times.len() && ((sample_times[next] / dt).round() as u64) <= k {
                 samples.push(law.sample(k as f64 * dt));
                 next += 1;
@@ -106,7 +75,7 @@ impl FreeBodyLaw {
         take(0, self, &mut samples);
         for k in 0..steps {
             let t = k as f64 * dt;
-            self.step(&wrench(t), dt).map_err(|e| (t, e))?;
+            self.step_displacement(&wrench(t), dt).map_err(|e| (t, e))?;
             let s = self.sample((k + 1) as f64 * dt);
             travelled += s.zeta.fixed_rows::<3>(0).norm() * dt;
             take(k + 1, self, &mut samples);
