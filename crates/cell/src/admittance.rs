@@ -55,6 +55,10 @@ impl std::error::Error for AdmittanceConfigError {
     }
 }
 
+/// The name [`AdmittanceCore::new`]'s error had when it was a `String` (the processes' error
+/// types name it so): now [`AdmittanceConfigError`].
+pub type LawError = AdmittanceConfigError;
+
 /// The power a wrench puts into the law through its port over a step, from the dual
 /// velocities before and after it (trapezoid): `-zeta^T I# varsigma^c dt` (the supply rate of
 /// Theorem 4.1; `I#` swaps force and moment).
