@@ -250,7 +250,15 @@ impl RobotLink for FriLink {
     }
 
     fn receive(&mut self) -> Result<Received, LinkError> {
+        let malformed = self.fri.stats().malformed;
         let Some(fm) = self.fri.receive()? else {
+            // a datagram from the cabinet that does not decode (a joint not finite, the wrong
+            // size, an unknown state: FRI's decoding is strict) is a measurement that cannot be
+            // trusted: refused, as the contract says, not nothing. It cannot be answered (it has
+            // no sequence number to reflect): the cabinet counts the cycle missed.
+            if self.fri.stats().malformed > malformed {
+                return Ok(Received::Refused);
+            }
             return Ok(Received::Nothing);
         };
         let now = bus::monotonic_ns();

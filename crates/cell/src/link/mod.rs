@@ -73,7 +73,9 @@ pub enum Received {
     /// itself, such as a repeated lockstep cycle).
     Nothing,
     /// A measurement that cannot be trusted (not finite, the wrong number of joints, a wrong
-    /// type): refused, counted, and answered with nothing by the link itself.
+    /// type): refused, counted, and answered with nothing by the link itself (FRI: a datagram
+    /// that does not decode has no sequence number to answer; the cabinet counts the cycle
+    /// missed).
     Refused,
 }
 
