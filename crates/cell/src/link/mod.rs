@@ -75,7 +75,7 @@ pub enum Received {
     /// A measurement that cannot be trusted (not finite, the wrong number of joints, a wrong
     /// type): refused, counted, and answered with nothing by the link itself (FRI: a datagram
     /// that does not decode has no sequence number to answer; the cabinet counts the cycle
-    /// missed).
+    /// missed). It is not a measurement: [`RobotLink::has_measured`] does not count it.
     Refused,
 }
 
@@ -178,7 +178,8 @@ pub trait RobotLink {
     /// is given.
     fn answer(&mut self, command: Option<&JointCommand>) -> Result<(), LinkError>;
 
-    /// Whether a measurement was ever received (before it, the servo is starting).
+    /// Whether a measurement was ever received (before it, the servo is starting); a refused
+    /// one does not count.
     fn has_measured(&self) -> bool;
 
     /// The cycle is over (after the state and the heartbeat went out).

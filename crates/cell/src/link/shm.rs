@@ -94,12 +94,12 @@ impl RobotLink for PeriodicLink {
             t.record(&wake);
         }
         let got = match self.measurements.latest() {
-            Ok(Some(m)) => {
-                self.measured = true;
-                checked(&m, self.n)
-            }
+            Ok(Some(m)) => checked(&m, self.n),
             _ => Received::Nothing,
         };
+        // a refused measurement is not one (as FRI and lockstep count): the servo is still
+        // starting until the simulator publishes one it can use
+        self.measured |= matches!(got, Received::Measurement(_));
         self.may_command = matches!(got, Received::Measurement(m) if m.may_command);
         Ok(got)
     }
