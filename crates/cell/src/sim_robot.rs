@@ -27,13 +27,32 @@ enum Arm {
     Torque(Box<TorqueArm>),
 }
 
-/// Why the simulated robot could not be made or stepped.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SimRobotError(pub String);
+/// Why the simulated robot could not be made or stepped, or a push was refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SimRobotError {
+    /// The arm's model refused (the initial joints, a command of the wrong size or not
+    /// finite, a step that went unstable).
+    Arm(sim::SimStepError),
+    /// The joints are of the wrong size for the chain.
+    Joints(model::SizeError),
+    /// A push with a wrench that is not finite or a duration that is not positive.
+    PushInvalid,
+    /// A push while [`MAX_PUSHES`] are active.
+    TooManyPushes,
+}
 
 impl core::fmt::Display for SimRobotError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            SimRobotError::Arm(e) => write!(f, "{e}"),
+            SimRobotError::Joints(e) => write!(f, "{e}"),
+            SimRobotError::PushInvalid => {
+                f.write_str("push refused: the wrench must be finite and the duration > 0")
+            }
+            SimRobotError::TooManyPushes => {
+                write!(f, "push refused: {MAX_PUSHES} pushes are active already")
+            }
+        }
     }
 }
 
@@ -81,7 +100,7 @@ impl SimRobot {
         sensor: FtSensorParams,
         environment: Environment,
     ) -> Result<SimRobot, SimRobotError> {
-        let e = |e: sim::SimStepError| SimRobotError(e.to_string());
+        let e = SimRobotError::Arm;
         let arm = if torque {
             Arm::Torque(Box::new(
                 TorqueArm::new(
@@ -116,15 +135,11 @@ impl SimRobot {
     /// active.
     pub fn push(&mut self, wrench: PureDualQuat, duration: f64) -> Result<(), SimRobotError> {
         if !(wrench.is_finite() && duration.is_finite() && duration > 0.0) {
-            return Err(SimRobotError(
-                "push refused: the wrench must be finite and the duration > 0".into(),
-            ));
+            return Err(SimRobotError::PushInvalid);
         }
         self.pushes.retain(|p| p.until > self.t);
         if self.pushes.len() >= MAX_PUSHES {
-            return Err(SimRobotError(format!(
-                "push refused: {MAX_PUSHES} pushes are active already"
-            )));
+            return Err(SimRobotError::TooManyPushes);
         }
         self.pushes.push(Push {
             wrench,
@@ -151,15 +166,13 @@ impl SimRobot {
         dt: f64,
     ) -> Result<SimRobotSample<'_>, SimRobotError> {
         let x = *forward_kinematics(&self.chain, &mut self.data, &self.q)
-            .map_err(|e| SimRobotError(e.to_string()))?;
+            .map_err(SimRobotError::Joints)?;
         let w = self.external(&x);
         match &mut self.arm {
-            Arm::Position(a) => a
-                .step(q_cmd, dt)
-                .map_err(|e| SimRobotError(e.to_string()))?,
+            Arm::Position(a) => a.step(q_cmd, dt).map_err(SimRobotError::Arm)?,
             Arm::Torque(a) => a
                 .step(&self.chain, tau, &w, dt)
-                .map_err(|e| SimRobotError(e.to_string()))?,
+                .map_err(SimRobotError::Arm)?,
         }
         self.t += dt;
         self.q.copy_from_slice(match &self.arm {
@@ -167,7 +180,7 @@ impl SimRobot {
             Arm::Torque(a) => a.q(),
         });
         let x = *forward_kinematics(&self.chain, &mut self.data, &self.q)
-            .map_err(|e| SimRobotError(e.to_string()))?;
+            .map_err(SimRobotError::Joints)?;
         let external = self.external(&x);
         let wrench = self.sensor.read(&x, &external, &self.chain.gravity());
         self.sequence += 1;

@@ -190,7 +190,7 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
             // when too fast
             // the goal's pose is a pose, checked as one (refused with the reason otherwise)
             let result = match UnitDualQuat::try_from_array(&g.x) {
-                Err(e) => Err(format!("goal refused: its pose is not one ({e})")),
+                Err(e) => Err(GoalRefused::NotAPose(e)),
                 Ok(x) if g.kind == Goal::KIND_TARGET => goal
                     .move_to_within(&x.dual_quat(), g.duration_s, &goal_limits)
                     .map(|used| {
@@ -202,7 +202,7 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
                             );
                         }
                     })
-                    .map_err(|e| e.to_string()),
+                    .map_err(GoalRefused::Goal),
                 Ok(x) => goal
                     .set_sample_within(
                         &x.dual_quat(),
@@ -210,7 +210,7 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
                         &DualQuat::from_array(&g.ddx),
                         &goal_limits,
                     )
-                    .map_err(|e| e.to_string()),
+                    .map_err(GoalRefused::Goal),
             };
             if let Err(e) = result {
                 tracing::warn!("admittance: {e}");
@@ -338,8 +338,46 @@ fn wrench_error_code(e: wrench::WrenchStepError) -> u32 {
     }
 }
 
+/// Why a goal off the topic was not taken (the goal in effect is kept).
+#[derive(Debug)]
+enum GoalRefused {
+    /// Its pose is not a unit dual quaternion within `dq::POSE_TOLERANCE`.
+    NotAPose(dq::NotUnitError),
+    /// The goal trajectory refused it (outside the workspace, not finite, ...).
+    Goal(crate::goal::GoalError),
+}
+
+impl core::fmt::Display for GoalRefused {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            GoalRefused::NotAPose(e) => write!(f, "goal refused: its pose is not one ({e})"),
+            GoalRefused::Goal(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// A gain set for another law than the running one (`AdmittanceGains.law`).
+#[derive(Debug)]
+struct OtherLaw<'a> {
+    given: u32,
+    running: &'a AdmittanceLaw,
+}
+
+impl core::fmt::Display for OtherLaw<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "law {} is not the running law ({:?}); the law is not switched while running",
+            self.given, self.running
+        )
+    }
+}
+
 /// The gain set of a message, as the running law's kind (another law is refused).
-fn gains_of(g: &AdmittanceGains, running: &AdmittanceLaw) -> Result<AdmittanceLaw, String> {
+fn gains_of<'a>(
+    g: &AdmittanceGains,
+    running: &'a AdmittanceLaw,
+) -> Result<AdmittanceLaw, OtherLaw<'a>> {
     use AdmittanceLaw as L;
     let rot = [g.stiffness[0], g.stiffness[1], g.stiffness[2]];
     let trans = [g.stiffness[3], g.stiffness[4], g.stiffness[5]];
@@ -361,11 +399,7 @@ fn gains_of(g: &AdmittanceGains, running: &AdmittanceLaw) -> Result<AdmittanceLa
             stiffness_rotation: rot,
             stiffness_translation: trans,
         },
-        (k, _) => {
-            return Err(format!(
-                "law {k} is not the running law ({running:?}); the law is not switched while running"
-            ));
-        }
+        (given, _) => return Err(OtherLaw { given, running }),
     };
     Ok(law)
 }
