@@ -19,7 +19,8 @@
 
 pub mod admittance;
 pub mod config;
-pub mod goal;
+// the goal trajectory and its limits are pure control; their old path here stays
+pub use control::goal;
 pub mod launcher;
 pub mod link;
 pub mod logging;

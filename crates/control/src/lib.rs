@@ -9,10 +9,14 @@
 //! cell's configuration writes it: [`admittance::AdmittanceController`] (ACLog, ACLogOnly,
 //! ACIm, from [`admittance::AdmittanceLaw`]) and [`motion::MotionController`] (the
 //! second-order kinematic controller, TPID, TIDFL, TAC, from [`motion::InnerLoop`]).
+//!
+//! The desired trajectory the admittance bends, [`goal::GoalTrajectory`]: a pose at rest, a
+//! client's sample, or a minimum-jerk move, within the supervisor's [`goal::GoalLimits`].
 
 pub mod admittance;
 pub mod dynamic;
 pub mod filter;
+pub mod goal;
 pub mod kinematic;
 pub mod linalg;
 pub mod motion;

@@ -9,7 +9,7 @@
 use dq::differential::{q8, q8_dot};
 use dq::{DualQuat, UnitDualQuat};
 
-use control::admittance::PoseTrajectory;
+use crate::admittance::PoseTrajectory;
 
 /// The goal in effect.
 #[derive(Clone, Copy, Debug, PartialEq)]
