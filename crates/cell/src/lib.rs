@@ -18,7 +18,9 @@
 //!   `cell.log`; a terminal, journal or plain format).
 
 pub mod admittance;
-pub mod config;
+// the configuration as written is its own crate (a client reads it without the daemon); its old
+// path here stays
+pub use cellconfig as config;
 // the goal trajectory and its limits are pure control; their old path here stays
 pub use control::goal;
 pub mod launcher;

@@ -19,7 +19,6 @@ use std::fmt;
 use std::io::IsTerminal;
 
 use tracing::{Event, Level, Subscriber};
-use tracing_subscriber::EnvFilter;
 use tracing_subscriber::fmt::format::Writer;
 use tracing_subscriber::fmt::time::FormatTime;
 use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
@@ -95,16 +94,9 @@ impl fmt::Display for LogFilterError {
 
 impl std::error::Error for LogFilterError {}
 
-/// `filter` as an `EnvFilter`, or why it is not one (an empty filter is refused: it would
-/// silence everything but errors without saying so).
-pub fn parse_filter(filter: &str) -> Result<EnvFilter, String> {
-    if filter.trim().is_empty() {
-        return Err("empty".into());
-    }
-    EnvFilter::builder()
-        .parse(filter)
-        .map_err(|e| e.to_string())
-}
+// `cell.log` is validated with the configuration by the same parse (`cellconfig`); its path
+// here stays.
+pub use cellconfig::logging::parse_filter;
 
 /// The format of the lines, chosen by where standard error goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

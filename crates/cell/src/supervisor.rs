@@ -13,36 +13,13 @@
 //! sees (an operator's own hold before the others); a stop keeps the cause that started it, a
 //! hold shows the cause that holds it now. No allocation per cycle.
 
-use serde::Deserialize;
-
 // The vocabulary of the status's cause codes lives in `bus::cause` (a client reads it without
 // this crate); its old paths here stay.
 pub use bus::Process;
 pub use bus::cause::{HoldReason, LimitKind, Watched, cause_text};
-
-/// How the cell reacts to a breach.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Reaction {
-    /// Publish it; run on.
-    Warn,
-    /// Hold while the cause lasts (and [`HOLD_RELEASE_S`] after).
-    Hold,
-    /// Hold until an operator's reset.
-    Stop,
-}
-
-impl Reaction {
-    /// Its name.
-    #[must_use]
-    pub fn name(self) -> &'static str {
-        match self {
-            Reaction::Warn => "warning",
-            Reaction::Hold => "holding",
-            Reaction::Stop => "stopped",
-        }
-    }
-}
+// The reactions and the passivity window's capacity are what `[supervisor]` writes: they live
+// with the configuration (`cellconfig`); their paths here stay.
+pub use cellconfig::supervisor::{PASSIVITY_SAMPLES, Reaction, Reactions};
 
 /// A hold is released once its cause has been clear this long (s): a cause at the edge of
 /// its limit does not make the arm start and stop at the supervisor's rate.
@@ -78,63 +55,14 @@ impl Verdict {
     }
 }
 
-/// The reaction to each kind of breach (`[supervisor.reactions]`); the defaults and their
-/// reasons are in `docs/safety.md`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Reactions {
-    /// Near a joint's position limit.
-    pub joint_position: Reaction,
-    /// A joint faster than its limit.
-    pub joint_speed: Reaction,
-    /// A joint torque beyond its limit.
-    pub joint_torque: Reaction,
-    /// Outside the workspace box.
-    pub workspace: Reaction,
-    /// The end-effector too fast (linear or angular).
-    pub cartesian_speed: Reaction,
-    /// x_c too far from x_d.
-    pub deviation: Reaction,
-    /// Force or moment beyond its limit.
-    pub wrench: Reaction,
-    /// Force or moment changing too fast.
-    pub wrench_rate: Reaction,
-    /// F/T samples refused by the pipeline.
-    pub refused_samples: Reaction,
-    /// A topic older than its deadline.
-    pub stale: Reaction,
-    /// Samples missing from a topic.
-    pub sequence_gap: Reaction,
-    /// A non-finite value.
-    pub not_finite: Reaction,
-    /// The admittance generating energy.
-    pub passivity: Reaction,
-    /// A process missing.
-    pub heartbeat: Reaction,
+/// Which of the configured [`Reactions`] answers a breach: the reactions are configuration
+/// (`cellconfig`), the mapping from a cause to its reaction is the supervisor's own.
+trait ReactionOf {
+    /// The reaction to `reason`.
+    fn of(&self, reason: &HoldReason) -> Reaction;
 }
 
-impl Default for Reactions {
-    fn default() -> Reactions {
-        Reactions {
-            joint_position: Reaction::Stop,
-            joint_speed: Reaction::Stop,
-            joint_torque: Reaction::Hold,
-            workspace: Reaction::Stop,
-            cartesian_speed: Reaction::Hold,
-            deviation: Reaction::Hold,
-            wrench: Reaction::Stop,
-            wrench_rate: Reaction::Hold,
-            refused_samples: Reaction::Warn,
-            stale: Reaction::Hold,
-            sequence_gap: Reaction::Warn,
-            not_finite: Reaction::Stop,
-            passivity: Reaction::Stop,
-            heartbeat: Reaction::Hold,
-        }
-    }
-}
-
-impl Reactions {
+impl ReactionOf for Reactions {
     fn of(&self, reason: &HoldReason) -> Reaction {
         match reason {
             HoldReason::NotStarted(_) | HoldReason::Missing(_) => self.heartbeat,
@@ -183,9 +111,6 @@ pub struct Limits {
     /// over it (J).
     pub passivity: (f64, f64),
 }
-
-/// At most this many samples in the passivity window (at the supervisor's rate).
-pub const PASSIVITY_SAMPLES: usize = 1024;
 
 /// The supervisor's core.
 #[derive(Clone, Debug)]

@@ -4,13 +4,22 @@
 //!
 //! Loaded and validated once, before anything starts: an error names the file, the line and
 //! the reason, and nothing is half-applied (a loader returns a whole [`CellConfig`] or an error).
+//!
+//! Its own crate, below the daemon, so that a client reads the cell's configuration (`cellctl
+//! goal`: the supervisor's workspace box and speeds) without linking FRI, Net F/T or sd-notify.
+//! The daemon re-exports it as `cell::config` and resolves it into the plan its processes run
+//! on (`cell::plan`). What the configuration names of the supervisor's policy ([`supervisor`])
+//! and of the logs ([`logging`]) lives here with it.
 
 use std::net::SocketAddr;
 
 use serde::Deserialize;
 
-use crate::admittance::AdmittanceLaw;
-use crate::servo::InnerLoop;
+use control::admittance::AdmittanceLaw;
+use control::motion::InnerLoop;
+
+pub mod logging;
+pub mod supervisor;
 
 /// A loop's real-time settings (`[servo.rt]`, `[admittance.rt]`): see `docs/realtime.md`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
@@ -112,7 +121,7 @@ pub struct CellSection {
     #[serde(default)]
     pub lockstep: bool,
     /// The log filter, `RUST_LOG`-style directives (`"info"`, `"cell=debug"`): used when
-    /// neither `--log` nor `RUST_LOG` gives one; unset, `"info"` (see [`crate::logging`]).
+    /// neither `--log` nor `RUST_LOG` gives one; unset, `"info"` (see `cell::logging`).
     #[serde(default)]
     pub log: Option<String>,
 }
@@ -390,9 +399,9 @@ impl SupervisorSection {
     /// What a goal may ask for under these limits: the workspace box and the end-effector
     /// speeds (the admittance shapes goals by them, `cellctl goal` refuses by them).
     #[must_use]
-    pub fn goal_limits(&self) -> crate::goal::GoalLimits {
+    pub fn goal_limits(&self) -> control::goal::GoalLimits {
         let w = &self.workspace;
-        crate::goal::GoalLimits {
+        control::goal::GoalLimits {
             workspace: [(w[0], w[1]), (w[2], w[3]), (w[4], w[5])],
             linear_speed: self.linear_speed,
             angular_speed: self.angular_speed,
@@ -574,7 +583,7 @@ impl CellConfig {
 
     /// Parses `text`, read from `file`, without validating it: the configuration as written,
     /// to which the command line's overrides apply before it is validated
-    /// ([`crate::plan::Plan::load`]).
+    /// (`cell::plan::Plan::load`).
     pub fn parse_as_written(file: &str, text: &str) -> Result<CellConfig, ConfigError> {
         toml::from_str(text).map_err(|e| ConfigError {
             file: file.to_string(),
