@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use bus::{CompliantReference, Goal};
-use cell::config::{CellConfig, SupervisorSection};
-use cell::goal::{GoalLimits, GoalTrajectory};
+use cellconfig::{CellConfig, SupervisorSection};
 use clap::Args;
+use control::goal::{GoalLimits, GoalTrajectory};
 use dq::{DualQuat, UnitDualQuat, UnitQuat, Vec3};
 use model::{DhConvention, Robot};
 
