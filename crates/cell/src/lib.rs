@@ -18,8 +18,11 @@
 //!   `cell.log`; a terminal, journal or plain format).
 
 pub mod admittance;
-pub mod config;
-pub mod goal;
+// the configuration as written is its own crate (a client reads it without the daemon); its old
+// path here stays
+pub use cellconfig as config;
+// the goal trajectory and its limits are pure control; their old path here stays
+pub use control::goal;
 pub mod launcher;
 pub mod link;
 pub mod logging;
