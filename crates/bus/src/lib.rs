@@ -52,7 +52,8 @@ pub use error::{
 pub use messages::{
     AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
     Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
-    Process, RobotState, STATUS_TEXT_LEN, SimFault, SimPush, SupervisorCommand, WrenchState,
+    Process, RobotState, STATUS_TEXT_LEN, ServoStatus, SimFault, SimPush, SupervisorCommand,
+    WrenchState,
 };
 pub use topic::{
     CLIENT_BUFFER, CLIENT_POLL_MS, EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS,

@@ -621,6 +621,78 @@ impl SimFault {
     pub const BIAS_STEP: u32 = 5;
 }
 
+message! {
+    /// Servo -> all: why the servo holds and how its robot link is doing, every
+    /// [`ServoStatus::PERIOD_MS`] and at each change of either; the servo's receive-to-answer
+    /// time (from a measurement received to its answer sent), a histogram like its cycle
+    /// statistics.
+    pub struct ServoStatus : type_name "dqcell::ServoStatus/v1", version 1 {
+        /// Sequence, timestamp, validity.
+        pub header: Header,
+        /// The servo's mode, as [`RobotState::mode`].
+        pub mode: u32,
+        /// Why it holds: [`ServoStatus::TRACKING`] (it does not) or a `HOLD_*` reason.
+        pub hold: u32,
+        /// The robot link's state: a `LINK_*` value.
+        pub link_state: u32,
+        /// FRI's connection quality over its window: 0 UNACCEPTABLE, 1 BAD, 2 OK, 3 PERFECT
+        /// (shared memory: 3).
+        pub link_quality: u32,
+        /// Receive-to-answer time, median, ns.
+        pub answer_p50_ns: u64,
+        /// Receive-to-answer time, 99th percentile, ns.
+        pub answer_p99_ns: u64,
+        /// Receive-to-answer time, maximum, ns.
+        pub answer_max_ns: u64,
+        /// Measurements answered.
+        pub answered: u64,
+        /// Drops of the link from commanding to not commanding (FRI: CMD to MON).
+        pub drops: u64,
+        /// Times the servo asked for command mode again after a drop (FRI's re-arms).
+        pub rearms: u64,
+        /// Measurements missing (FRI: gaps in the cabinet's sequence).
+        pub missing: u64,
+        /// Measurements that came late (FRI: past `fri.late_factor` cycles).
+        pub late: u64,
+        /// Measurements refused (not finite, the wrong size, not decodable).
+        pub refused: u64,
+    }
+}
+
+impl ServoStatus {
+    /// How often it is published at the least (ms).
+    pub const PERIOD_MS: u64 = 10;
+    /// `hold`: the servo follows the reference.
+    pub const TRACKING: u32 = 0;
+    /// `hold`: no reference received yet.
+    pub const HOLD_NO_REFERENCE: u32 = 1;
+    /// `hold`: the newest reference is older than its horizon.
+    pub const HOLD_STALE_REFERENCE: u32 = 2;
+    /// `hold`: the newest reference is marked invalid or is not finite (or not a pose).
+    pub const HOLD_INVALID_REFERENCE: u32 = 3;
+    /// `hold`: no fresh `run` from the supervisor (it says hold or stop, or is silent).
+    pub const HOLD_SUPERVISOR: u32 = 4;
+    /// `hold`: the inner loop refused the step (singular, not finite).
+    pub const HOLD_INNER_LOOP: u32 = 5;
+    /// `hold`: the robot link does not take commands now (see `link_state`, `link_quality`).
+    pub const HOLD_LINK: u32 = 6;
+    /// `hold`: no measurement from the robot within the link's wait.
+    pub const HOLD_NO_MEASUREMENT: u32 = 7;
+    /// `hold`: the robot's measurement was refused (not finite, the wrong size).
+    pub const HOLD_MEASUREMENT_REFUSED: u32 = 8;
+    /// `hold`: the servo is starting (no measurement yet).
+    pub const HOLD_STARTING: u32 = 9;
+
+    /// `link_state`: commands are carried out.
+    pub const LINK_COMMANDING: u32 = 0;
+    /// `link_state`: FRI in monitor mode (or the simulator not taking commands).
+    pub const LINK_MONITOR: u32 = 1;
+    /// `link_state`: FRI in command mode, but the quality is below OK or the drives are off.
+    pub const LINK_NOT_READY: u32 = 2;
+    /// `link_state`: the link has not heard from the robot (starting, or gone).
+    pub const LINK_SILENT: u32 = 3;
+}
+
 /// The processes of a cell.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

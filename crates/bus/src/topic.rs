@@ -7,8 +7,8 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::messages::{
     AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, FtSample, Goal, Header,
-    Heartbeat, JointCommand, JointMeasurement, Layout, OperatorCommand, RobotState, SimFault,
-    SimPush, SupervisorCommand, WrenchState,
+    Heartbeat, JointCommand, JointMeasurement, Layout, OperatorCommand, RobotState, ServoStatus,
+    SimFault, SimPush, SupervisorCommand, WrenchState,
 };
 
 /// Bumped by hand when the conventions of the bus change for every message at once (the
@@ -163,7 +163,7 @@ impl TopicInfo {
 }
 
 /// Every topic of a cell.
-pub const TOPICS: [TopicInfo; 15] = [
+pub const TOPICS: [TopicInfo; 16] = [
     TopicInfo::of::<JointCommand>(),
     TopicInfo::of::<JointMeasurement>(),
     TopicInfo::of::<FtSample>(),
@@ -179,6 +179,7 @@ pub const TOPICS: [TopicInfo; 15] = [
     TopicInfo::of::<AdmittanceEnergy>(),
     TopicInfo::of::<AdmittanceGains>(),
     TopicInfo::of::<SimFault>(),
+    TopicInfo::of::<ServoStatus>(),
 ];
 
 macro_rules! topic {
@@ -221,3 +222,4 @@ topic!(OperatorCommand, "operator", history 0, buffer 8, publishers 4);
 topic!(AdmittanceEnergy, "admittance/energy", history 0, buffer 16, publishers 1);
 topic!(AdmittanceGains, "admittance/gains", history 1, buffer 4, publishers 4);
 topic!(SimFault, "sim/fault", history 0, buffer 8, publishers 4);
+topic!(ServoStatus, "servo/status", history 1, buffer 8, publishers 1);

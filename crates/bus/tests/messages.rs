@@ -116,7 +116,8 @@ fn history_and_writers_per_topic() {
             "goal",
             "supervisor/command",
             "status",
-            "admittance/gains"
+            "admittance/gains",
+            "servo/status"
         ]
     );
     let many: Vec<_> = TOPICS
@@ -142,7 +143,9 @@ fn history_and_writers_per_topic() {
 /// only a meaning changed).
 #[test]
 fn layout_hashes_are_pinned() {
-    let combined = TOPICS
+    // the fifteen topics before servo/status (issue 16) keep their layouts: every peer built
+    // before it still talks to this one on them
+    let combined = TOPICS[..15]
         .iter()
         .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
     assert_eq!(
@@ -155,6 +158,18 @@ fn layout_hashes_are_pinned() {
             .collect::<Vec<_>>()
     );
     assert_eq!(RobotState::LAYOUT_HASH, layout_hash::<RobotState>());
+    let all = TOPICS
+        .iter()
+        .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
+    assert_eq!(
+        format!("{all:016x}"),
+        "443a80206ae47a98",
+        "{:#?}",
+        TOPICS
+            .iter()
+            .map(|t| (t.name, bus::format_hash(t.layout_hash)))
+            .collect::<Vec<_>>()
+    );
 }
 
 #[test]

@@ -10,14 +10,14 @@
 use std::net::SocketAddr;
 use std::time::Duration;
 
-use bus::{Cell, CycleStats, JointCommand, JointMeasurement, Process};
+use bus::{Cell, CycleStats, JointCommand, JointMeasurement, Process, ServoStatus};
 use fri::{
     FriState, JOINTS, MeasurementDatagram, Quality, Received as FriReceived, RemoteClient,
     RemoteConfig, RemoteSocket, Reply, Target,
 };
 use model::{ChainData, SerialChain};
 
-use super::{LinkError, LinkOpenError, Measurement, Pace, Received, RobotLink};
+use super::{LinkError, LinkOpenError, LinkStatus, Measurement, Pace, Received, RobotLink};
 use crate::plan::{FriPlan, Plan};
 use crate::shell::{OnBus, cycle_stats, prepare_rt};
 
@@ -37,6 +37,8 @@ pub struct FriServo {
     perfect_since: Option<u64>,
     /// Measurements accepted, extended past FRI's u16 sequence: the servo's cycle counter.
     pub cycles: u64,
+    /// Times command mode was asked for again after a drop to MON.
+    pub rearms: u64,
     target: [f64; JOINTS],
 }
 
@@ -95,6 +97,7 @@ impl FriServo {
             rearm_after_ns: (plan.rearm_after_s * 1e9) as u64,
             perfect_since: None,
             cycles: 0,
+            rearms: 0,
             target: [0.0; JOINTS],
         })
     }
@@ -134,6 +137,9 @@ impl FriServo {
             if !client.command_mode_requested()
                 && (client.stats().drops == 0 || now.saturating_sub(since) >= self.rearm_after_ns)
             {
+                if client.stats().drops > 0 {
+                    self.rearms += 1;
+                }
                 client.request_command_mode(true);
             }
         } else {
@@ -204,6 +210,8 @@ pub struct FriLink {
     period_ns: u64,
     last_rx_ns: Option<u64>,
     may_command: bool,
+    observed: Option<JointMeasurement>,
+    status: LinkStatus,
 }
 
 impl FriLink {
@@ -234,6 +242,12 @@ impl FriLink {
             period_ns: plan.servo.period_ns,
             last_rx_ns: None,
             may_command: false,
+            observed: None,
+            status: LinkStatus {
+                state: ServoStatus::LINK_SILENT,
+                quality: 0,
+                ..LinkStatus::default()
+            },
         })
     }
 
@@ -257,8 +271,10 @@ impl RobotLink for FriLink {
             // trusted: refused, as the contract says, not nothing. It cannot be answered (it has
             // no sequence number to reflect): the cabinet counts the cycle missed.
             if self.fri.stats().malformed > malformed {
+                self.status.refused += 1;
                 return Ok(Received::Refused);
             }
+            self.status.state = ServoStatus::LINK_SILENT;
             return Ok(Received::Nothing);
         };
         let now = bus::monotonic_ns();
@@ -281,14 +297,24 @@ impl RobotLink for FriLink {
         };
         jm.q[..n].copy_from_slice(&fm.q[..n]);
         jm.tau[..n].copy_from_slice(&fm.tau[..n]);
-        // for the cell's observers
-        let _ = self.measured.publish(&jm);
+        self.status.state = if fm.may_command {
+            ServoStatus::LINK_COMMANDING
+        } else if fm.state == fri::FriState::Cmd {
+            ServoStatus::LINK_NOT_READY
+        } else {
+            ServoStatus::LINK_MONITOR
+        };
+        self.status.quality = fm.quality as u32;
         if !jm.all_finite() {
             // nothing is sent on a measurement that cannot be trusted: the cabinet's own
             // position is echoed
             let _ = self.fri.answer(None);
+            self.status.refused += 1;
+            let _ = self.measured.publish(&jm);
             return Ok(Received::Refused);
         }
+        // for the cell's observers, once the answer is out
+        self.observed = Some(jm);
         self.may_command = fm.may_command;
         let mut commanded = [0.0; bus::MAX_JOINTS];
         commanded[..n].copy_from_slice(&fm.commanded[..n]);
@@ -311,18 +337,33 @@ impl RobotLink for FriLink {
             _ => None,
         };
         let sent = self.fri.answer(to_robot);
-        if let Some(c) = command {
-            let _ = self.commands.publish(c);
-        }
         if let Some(t) = self.last_rx_ns {
             self.stats
                 .record_compute(bus::monotonic_ns().saturating_sub(t));
+        }
+        // what the servo measured and commanded, for the cell's observers: after the answer
+        if let Some(m) = self.observed.take() {
+            let _ = self.measured.publish(&m);
+        }
+        if let Some(c) = command {
+            let _ = self.commands.publish(c);
         }
         sent.map(|_| ())
     }
 
     fn has_measured(&self) -> bool {
         self.fri.cycles > 0
+    }
+
+    fn status(&self) -> LinkStatus {
+        let st = self.fri.stats();
+        LinkStatus {
+            drops: st.drops,
+            rearms: self.fri.rearms,
+            missing: st.missing,
+            late: st.late,
+            ..self.status
+        }
     }
 
     fn cycle_done(&mut self) {}

@@ -163,6 +163,25 @@ impl core::fmt::Display for LinkError {
 
 impl std::error::Error for LinkError {}
 
+/// How a link is doing, for the servo's status (`servo/status`, [`bus::ServoStatus`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LinkStatus {
+    /// `ServoStatus::LINK_*`: commanding, monitor, not ready, silent.
+    pub state: u32,
+    /// FRI's quality (0 UNACCEPTABLE .. 3 PERFECT); 3 on shared memory.
+    pub quality: u32,
+    /// Drops from commanding to not commanding (FRI: CMD to MON).
+    pub drops: u64,
+    /// Command mode asked for again after a drop.
+    pub rearms: u64,
+    /// Measurements missing.
+    pub missing: u64,
+    /// Measurements late.
+    pub late: u64,
+    /// Measurements refused.
+    pub refused: u64,
+}
+
 /// The servo's robot link: what the real robot and the simulator both are to the servo.
 pub trait RobotLink {
     /// Who sets the pace.
@@ -181,6 +200,9 @@ pub trait RobotLink {
     /// Whether a measurement was ever received (before it, the servo is starting); a refused
     /// one does not count.
     fn has_measured(&self) -> bool;
+
+    /// How the link is doing: its state, its quality and its counters.
+    fn status(&self) -> LinkStatus;
 
     /// The cycle is over (after the state and the heartbeat went out).
     fn cycle_done(&mut self);

@@ -14,9 +14,9 @@
 
 use std::time::Duration;
 
-use bus::{Cell, CycleStats, JointCommand, JointMeasurement, Process};
+use bus::{Cell, CycleStats, JointCommand, JointMeasurement, Process, ServoStatus};
 
-use super::{LinkError, LinkOpenError, Measurement, Pace, Received, RobotLink};
+use super::{LinkError, LinkOpenError, LinkStatus, Measurement, Pace, Received, RobotLink};
 use crate::plan::Plan;
 use crate::shell::{OnBus, cycle_stats, periodic_loop, prepare_rt};
 
@@ -44,6 +44,34 @@ fn checked(m: &JointMeasurement, n: usize) -> Received {
     }
 }
 
+/// The link's status after `got`: the state of the last measurement (a drop counted when the
+/// simulator stops taking commands), refused ones counted; silent before the first.
+fn track(status: &mut LinkStatus, got: &Received) {
+    match got {
+        Received::Measurement(m) => {
+            let state = if m.may_command {
+                ServoStatus::LINK_COMMANDING
+            } else {
+                ServoStatus::LINK_MONITOR
+            };
+            if status.state == ServoStatus::LINK_COMMANDING && state != status.state {
+                status.drops += 1;
+            }
+            status.state = state;
+        }
+        Received::Refused => status.refused += 1,
+        Received::Nothing => {}
+    }
+}
+
+fn silent() -> LinkStatus {
+    LinkStatus {
+        state: ServoStatus::LINK_SILENT,
+        quality: 3,
+        ..LinkStatus::default()
+    }
+}
+
 /// The shared-memory link paced by the servo's periodic loop.
 pub struct PeriodicLink {
     n: usize,
@@ -53,6 +81,7 @@ pub struct PeriodicLink {
     trace: Option<(std::ffi::OsString, rt::WakeTrace)>,
     measured: bool,
     may_command: bool,
+    status: LinkStatus,
 }
 
 impl PeriodicLink {
@@ -79,6 +108,7 @@ impl PeriodicLink {
             trace,
             measured: false,
             may_command: false,
+            status: silent(),
         })
     }
 }
@@ -101,6 +131,7 @@ impl RobotLink for PeriodicLink {
         // starting until the simulator publishes one it can use
         self.measured |= matches!(got, Received::Measurement(_));
         self.may_command = matches!(got, Received::Measurement(m) if m.may_command);
+        track(&mut self.status, &got);
         Ok(got)
     }
 
@@ -114,6 +145,10 @@ impl RobotLink for PeriodicLink {
 
     fn has_measured(&self) -> bool {
         self.measured
+    }
+
+    fn status(&self) -> LinkStatus {
+        self.status
     }
 
     fn cycle_done(&mut self) {
@@ -152,6 +187,7 @@ pub struct LockstepLink {
     last_k: Option<u64>,
     last_command: Option<JointCommand>,
     may_command: bool,
+    status: LinkStatus,
 }
 
 impl LockstepLink {
@@ -166,6 +202,7 @@ impl LockstepLink {
             last_k: None,
             last_command: None,
             may_command: false,
+            status: silent(),
         })
     }
 }
@@ -198,6 +235,7 @@ impl RobotLink for LockstepLink {
             self.last_k = Some(m.joints.header.sequence);
         }
         self.may_command = matches!(got, Received::Measurement(m) if m.may_command);
+        track(&mut self.status, &got);
         Ok(got)
     }
 
@@ -212,6 +250,10 @@ impl RobotLink for LockstepLink {
 
     fn has_measured(&self) -> bool {
         self.last_k.is_some()
+    }
+
+    fn status(&self) -> LinkStatus {
+        self.status
     }
 
     fn cycle_done(&mut self) {}

@@ -7,15 +7,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
     Cell, CompliantReference, CycleStats, Heartbeat, JointCommand, Process, RobotState,
-    SupervisorCommand,
+    ServoStatus, SupervisorCommand,
 };
 use control::admittance::PoseTrajectory;
 use dq::{DualQuat, UnitDualQuat};
 
 use super::ProcessError;
-use crate::link::{self, Pace, Received, shm::LOCKSTEP_TIMEOUT};
+use crate::link::{self, LinkStatus, Pace, Received, shm::LOCKSTEP_TIMEOUT};
 use crate::plan::Plan;
-use crate::servo::{ServoCore, ServoInput, ServoMode};
+use crate::servo::{HoldCause, ServoCore, ServoInput, ServoMode};
 use crate::shell::{Beat, OnBus};
 
 /// Where the servo's reference comes from, as the link's pace says: the newest one (the servo
@@ -46,18 +46,22 @@ impl ReferenceFeed {
         })
     }
 
-    /// The reference for cycle `k`, into `reference` (kept when nothing newer came).
+    /// The reference for cycle `k`, into `reference` (kept when nothing newer came). In
+    /// lockstep, on an admittance cycle, the admittance computes this cycle's reference from this
+    /// cycle's state: `publish_state` sends it first. Returns whether it did.
     fn take(
         &self,
         k: u64,
         references: &mut bus::Subscriber<CompliantReference>,
         reference: &mut Option<CompliantReference>,
-    ) {
+        publish_state: impl FnOnce(),
+    ) -> bool {
         match self {
             ReferenceFeed::Newest => {
                 if let Ok(Some(r)) = references.latest() {
                     *reference = Some(r);
                 }
+                false
             }
             ReferenceFeed::Lockstep {
                 ratio,
@@ -68,8 +72,9 @@ impl ReferenceFeed {
                     if let Ok(Some(r)) = references.latest() {
                         *reference = Some(r);
                     }
-                    return;
+                    return false;
                 }
+                publish_state();
                 let _ = state_ready.notify();
                 // wait for the reference of this cycle
                 let deadline = std::time::Instant::now() + LOCKSTEP_TIMEOUT;
@@ -84,6 +89,7 @@ impl ReferenceFeed {
                     }
                     let _ = reference_event.wait(left);
                 }
+                true
             }
         }
     }
@@ -98,7 +104,89 @@ impl ReferenceFeed {
     }
 }
 
-/// The servo process of `plan`, until `stop`.
+/// The servo's status out (`servo/status`): why it holds, how its link is doing, its
+/// receive-to-answer histogram; every [`ServoStatus::PERIOD_MS`] and at each change of the hold
+/// or the link's state.
+struct StatusOut {
+    publisher: bus::Publisher<ServoStatus>,
+    answer: rt::Histogram,
+    last: Option<(u32, u32)>,
+    last_sent: Option<std::time::Instant>,
+    last_measurement_ns: Option<u64>,
+    timeout_ns: u64,
+}
+
+impl StatusOut {
+    /// The hold reason when no measurement came this cycle: starting before the first, and
+    /// once the link has been silent longer than `timeout_ns`, no measurement.
+    fn waiting(&self, now_ns: u64, measured: bool) -> Option<u32> {
+        if !measured {
+            return Some(ServoStatus::HOLD_STARTING);
+        }
+        self.last_measurement_ns
+            .is_some_and(|t| now_ns.saturating_sub(t) > self.timeout_ns)
+            .then_some(ServoStatus::HOLD_NO_MEASUREMENT)
+    }
+
+    /// Sends the status if due: `hold` (`None`: as before), the link's `status`, the mode.
+    fn send(&mut self, mode: u32, hold: Option<u32>, link: &LinkStatus) {
+        let Some(hold) = hold.or(self.last.map(|l| l.0)) else {
+            return;
+        };
+        let now = std::time::Instant::now();
+        let changed = self.last != Some((hold, link.state));
+        if !changed
+            && self.last_sent.is_some_and(|t| {
+                now.duration_since(t) < std::time::Duration::from_millis(ServoStatus::PERIOD_MS)
+            })
+        {
+            return;
+        }
+        self.last = Some((hold, link.state));
+        self.last_sent = Some(now);
+        let p = self.answer.percentiles();
+        let mut st = ServoStatus {
+            mode,
+            hold,
+            link_state: link.state,
+            link_quality: link.quality,
+            answer_p50_ns: p.p50_ns,
+            answer_p99_ns: p.p99_ns,
+            answer_max_ns: self.answer.max_ns(),
+            answered: self.answer.count(),
+            drops: link.drops,
+            rearms: link.rearms,
+            missing: link.missing,
+            late: link.late,
+            refused: link.refused,
+            ..ServoStatus::default()
+        };
+        // a lost status is the observers' business, not a reason to stop the loop
+        let _ = self.publisher.publish_stamped(&mut st, true);
+    }
+}
+
+/// The `servo/status` reason of the core's mode and hold cause.
+fn hold_code(mode: ServoMode, cause: Option<HoldCause>) -> u32 {
+    match (mode, cause) {
+        (ServoMode::Tracking, _) | (_, None) => ServoStatus::TRACKING,
+        (ServoMode::Starting, _) => ServoStatus::HOLD_STARTING,
+        (_, Some(c)) => match c {
+            HoldCause::NoReference => ServoStatus::HOLD_NO_REFERENCE,
+            HoldCause::StaleReference => ServoStatus::HOLD_STALE_REFERENCE,
+            HoldCause::InvalidReference => ServoStatus::HOLD_INVALID_REFERENCE,
+            HoldCause::Supervisor => ServoStatus::HOLD_SUPERVISOR,
+            HoldCause::InnerLoop => ServoStatus::HOLD_INNER_LOOP,
+            HoldCause::Link => ServoStatus::HOLD_LINK,
+        },
+    }
+}
+
+/// The servo process of `plan`, until `stop`. Between receiving a measurement and answering it
+/// the servo does only the control step (its inputs are the newest supervisor word and
+/// reference); the robot state, its status, the heartbeat and the logs come after the answer
+/// (in lockstep the state goes out before the reference of an admittance cycle, which is computed
+/// from it: there is no clock to hurry for).
 pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
     let chain = &plan.chain;
     let n = chain.dof();
@@ -117,6 +205,14 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         .subscriber::<SupervisorCommand>()
         .on_bus(Process::Servo)?;
     let mut states = cell.publisher::<RobotState>().on_bus(Process::Servo)?;
+    let mut status = StatusOut {
+        publisher: cell.publisher().on_bus(Process::Servo)?,
+        answer: rt::Histogram::new(),
+        last: None,
+        last_sent: None,
+        last_measurement_ns: None,
+        timeout_ns: (5 * sp.period_ns).max(20_000_000),
+    };
     let mut beat = Beat::new(&cell, Process::Servo)?;
     let period_ns = sp.period_ns;
     let dt = period_ns as f64 * 1e-9;
@@ -133,6 +229,11 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
             Ok(Received::Refused) => {
                 // nothing is sent on a measurement that cannot be trusted (the link answered it
                 // with nothing)
+                status.send(
+                    RobotState::HOLDING,
+                    Some(ServoStatus::HOLD_MEASUREMENT_REFUSED),
+                    &link.status(),
+                );
                 beat.send(Heartbeat::HOLDING, CycleStats::default(), false);
                 continue;
             }
@@ -143,7 +244,10 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
                 // a late subscriber (a restarted simulator looking for where the arm was) gets
                 // the state's history when the publisher acts
                 let _ = states.update_connections();
-                let waiting = if link.has_measured() {
+                let measured = link.has_measured();
+                let hold = status.waiting(bus::monotonic_ns(), measured);
+                status.send(core.mode() as u32, hold, &link.status());
+                let waiting = if measured {
                     Heartbeat::HOLDING
                 } else {
                     Heartbeat::STARTING
@@ -152,9 +256,9 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
                 continue;
             }
         };
+        let received_ns = bus::monotonic_ns();
         let q = &m.joints.q[..n];
         let k = m.joints.header.sequence;
-        let now_ns = bus::monotonic_ns();
         if let Ok(Some(s)) = supervisor.latest() {
             if s.command == SupervisorCommand::RUN && s.header.is_valid() {
                 last_run_ns = Some(s.header.timestamp_ns);
@@ -163,26 +267,30 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
             }
         }
         let supervised =
-            last_run_ns.is_some_and(|t| now_ns.saturating_sub(t) <= sp.supervisor_timeout_ns);
-        // publish the state first: the admittance of this cycle reads it
+            last_run_ns.is_some_and(|t| received_ns.saturating_sub(t) <= sp.supervisor_timeout_ns);
+        // the state of this measurement, as the core was before the step
         let mut state = RobotState {
             n: n as u32,
             mode: core.mode() as u32,
             ..RobotState::default()
         };
         state.q[..n].copy_from_slice(q);
-        let (_, qd_hat) = core.filtered();
-        state.qd[..n].copy_from_slice(qd_hat);
-        // the pose at this measurement (the core's is of the last cycle), in both modes
-        if let Ok(x) = model::kinematics::forward_kinematics(chain, &mut pose_data, q) {
-            state.pose = x.to_array();
-        }
-        state.cycle = link.cycle_stats();
-        state.header = bus::Header::new(k, now_ns, true);
-        let _ = states.publish(&state);
-        feed.take(k, &mut references, &mut reference);
+        state.qd[..n].copy_from_slice(core.filtered().1);
+        state.header = bus::Header::new(k, received_ns, true);
+        let mut publish_state = |state: &mut RobotState, cycle: CycleStats| {
+            // the pose at this measurement (the core's is of the last cycle), in both modes
+            if let Ok(x) = model::kinematics::forward_kinematics(chain, &mut pose_data, q) {
+                state.pose = x.to_array();
+            }
+            state.cycle = cycle;
+            let _ = states.publish(state);
+        };
+        let stats = link.cycle_stats();
+        let state_out = feed.take(k, &mut references, &mut reference, || {
+            publish_state(&mut state, stats);
+        });
         let input_reference = reference.map(|r| {
-            let age_ns = feed.age_ns(&r, k, now_ns, period_ns);
+            let age_ns = feed.age_ns(&r, k, received_ns, period_ns);
             // x_c is a pose, checked as one; a reference whose x_c is not is not followed
             let x = UnitDualQuat::try_from_array(&r.x);
             let fresh =
@@ -204,7 +312,7 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         };
         let mut command = core.step(&input, dt).map(|cmd| {
             let mut c = JointCommand {
-                header: bus::Header::new(k, bus::monotonic_ns(), true),
+                header: bus::Header::new(k, 0, true),
                 n: n as u32,
                 mode: if torque {
                     JointCommand::MODE_TORQUE
@@ -218,14 +326,29 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
             c.tau[..n].copy_from_slice(&cmd.tau);
             c
         });
-        if let Some(c) = &mut command
-            && core.mode() == ServoMode::Tracking
-        {
-            c.reference_stamp_ns = reference.map_or(0, |r| r.header.timestamp_ns);
+        if let Some(c) = &mut command {
+            c.header.timestamp_ns = bus::monotonic_ns();
+            if core.mode() == ServoMode::Tracking {
+                c.reference_stamp_ns = reference.map_or(0, |r| r.header.timestamp_ns);
+            }
         }
-        // non-finite numbers never reach the robot: without a command, the link answers with
-        // nothing (the robot keeps the position it commands itself)
-        if let Err(e) = link.answer(command.as_ref().filter(|c| c.all_finite())) {
+        // the answer. Non-finite numbers never reach the robot: without a command, the link
+        // answers with nothing (the robot keeps the position it commands itself)
+        let answered = link.answer(command.as_ref().filter(|c| c.all_finite()));
+        status
+            .answer
+            .record(bus::monotonic_ns().saturating_sub(received_ns));
+        // after the answer: the state, the status, the heartbeat, the logs
+        if !state_out {
+            publish_state(&mut state, stats);
+        }
+        status.last_measurement_ns = Some(received_ns);
+        status.send(
+            core.mode() as u32,
+            Some(hold_code(core.mode(), core.hold_cause())),
+            &link.status(),
+        );
+        if let Err(e) = answered {
             tracing::warn!("servo: {e}");
         }
         let hb_state = match core.mode() {

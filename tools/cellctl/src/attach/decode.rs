@@ -487,6 +487,76 @@ impl Decode for bus::SimFault {
     }
 }
 
+/// The words of a servo's hold reason (`ServoStatus.hold`).
+#[must_use]
+pub fn servo_hold_name(hold: u32) -> &'static str {
+    match hold {
+        bus::ServoStatus::TRACKING => "tracking",
+        bus::ServoStatus::HOLD_NO_REFERENCE => "no reference",
+        bus::ServoStatus::HOLD_STALE_REFERENCE => "stale reference",
+        bus::ServoStatus::HOLD_INVALID_REFERENCE => "invalid reference",
+        bus::ServoStatus::HOLD_SUPERVISOR => "supervisor",
+        bus::ServoStatus::HOLD_INNER_LOOP => "inner loop",
+        bus::ServoStatus::HOLD_LINK => "link not taking commands",
+        bus::ServoStatus::HOLD_NO_MEASUREMENT => "no measurement",
+        bus::ServoStatus::HOLD_MEASUREMENT_REFUSED => "measurement refused",
+        bus::ServoStatus::HOLD_STARTING => "starting",
+        _ => "unknown",
+    }
+}
+
+/// The words of a robot link's state (`ServoStatus.link_state`).
+#[must_use]
+pub fn link_state_name(state: u32) -> &'static str {
+    match state {
+        bus::ServoStatus::LINK_COMMANDING => "commanding",
+        bus::ServoStatus::LINK_MONITOR => "monitor",
+        bus::ServoStatus::LINK_NOT_READY => "not ready",
+        bus::ServoStatus::LINK_SILENT => "silent",
+        _ => "unknown",
+    }
+}
+
+impl Decode for bus::ServoStatus {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "mode": self.mode,
+            "hold": self.hold,
+            "link_state": self.link_state,
+            "link_quality": self.link_quality,
+            "answer_p50_ns": self.answer_p50_ns,
+            "answer_p99_ns": self.answer_p99_ns,
+            "answer_max_ns": self.answer_max_ns,
+            "answered": self.answered,
+            "drops": self.drops,
+            "rearms": self.rearms,
+            "missing": self.missing,
+            "late": self.late,
+            "refused": self.refused,
+        })
+    }
+    fn human(&self) -> String {
+        format!(
+            "{} {} link {} quality {} answer p50 {:.0} us p99 {:.0} us max {:.0} us ({} answered) \
+             drops {} rearms {} missing {} late {} refused {}",
+            head(&self.header),
+            servo_hold_name(self.hold),
+            link_state_name(self.link_state),
+            self.link_quality,
+            self.answer_p50_ns as f64 * 1e-3,
+            self.answer_p99_ns as f64 * 1e-3,
+            self.answer_max_ns as f64 * 1e-3,
+            self.answered,
+            self.drops,
+            self.rearms,
+            self.missing,
+            self.late,
+            self.refused
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -279,6 +279,10 @@ macro_rules! with_topic {
                 type $t = bus::SimFault;
                 $body
             }
+            "servo/status" => {
+                type $t = bus::ServoStatus;
+                $body
+            }
             _ => $otherwise,
         }
     };
@@ -313,6 +317,7 @@ impl Stream for bus::OperatorCommand {}
 impl Stream for bus::AdmittanceEnergy {}
 impl Stream for bus::AdmittanceGains {}
 impl Stream for bus::SimFault {}
+impl Stream for bus::ServoStatus {}
 
 /// A received message of any topic, type-erased, for the commands that read many topics at
 /// once (`record`, `bridge`).
