@@ -108,7 +108,13 @@ impl Metrics {
     }
 }
 
-/// One of the three controllers.
+/// One of the three controllers compared.
+///
+/// Not [`control::motion::MotionController`]: these are joint-space laws (IDFL (4.38), PID with
+/// gravity compensation (4.41), ACD (4.46), (4.52)-(4.56)) tracking a [`JointReference`], which
+/// the cell's motion set does not hold (its laws track a pose trajectory in task space: the
+/// second-order kinematic controller, TPID, TIDFL, TAC); and the study reads ACD's estimates and
+/// the singular values of `M` for the check of Theorem 4.3.
 enum Law {
     Idfl(Idfl),
     Pid(PidGravity),

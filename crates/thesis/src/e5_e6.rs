@@ -17,14 +17,10 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::admittance::{
-    AcLog, AcLogOnly, AcLogOnlyParams, AcLogParams, AdmittanceInput, PoseTrajectory,
-};
-use control::dynamic::{AdaptiveKind, AdaptiveParams, JointGains};
+use control::admittance::{AdmittanceController, AdmittanceInput, AdmittanceKind, PoseTrajectory};
 use control::filter::JointFilter;
-use control::task_space::{TaskAdaptive, TaskGains, TaskLaw, TaskSpaceController};
-use control::{Spd3, Spd6};
-use dq::{PureDualQuat, UnitDualQuat, Vec3, Vec6};
+use control::motion::{InnerLoop, MotionController, MotionOutput};
+use dq::{PureDualQuat, UnitDualQuat, Vec3};
 use model::dynamics::{gravity, mass_matrix_condition_number};
 use model::kinematics::forward_kinematics;
 use model::{ChainData, MotorInertia, SerialChain};
@@ -34,8 +30,8 @@ use sim::Environment;
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, INITIAL_CONFIGURATIONS, Run, as_series, draws_summary, load_chain, median, plant_arm,
-    thirty_runs, with_motor_inertia_scaled, write,
+    Curves, INITIAL_CONFIGURATIONS, Run, admittance_at, as_series, draws_summary, isotropic_law,
+    load_chain, median, plant_arm, thirty_runs, with_motor_inertia_scaled, write,
 };
 use plot::{box_plot, line_plot};
 
@@ -57,118 +53,52 @@ const INNER: [&str; 3] = ["TIDFL", "TPID", "TAC"];
 /// The outer loops of E6.
 const OUTER: [&str; 2] = ["ACLogOnly", "ACLog"];
 
-/// The admittance of 5.4: `M_d = 1.5 I`, `B_d = 300 I`, `K_d = 100 I` (ACLogOnly) or
-/// `K_p = K_phi = 100 I` (ACLog, 5.4.4).
-enum Outer {
-    LogOnly(AcLogOnly),
-    Log(AcLog),
+/// The admittance of 5.4, started at rest from `x_cd`: `M_d = 1.5 I`, `B_d = 300 I`,
+/// `K_d = 100 I` (ACLogOnly) or `K_p = K_phi = 100 I` (ACLog, 5.4.4).
+fn outer_loop(name: &str, x_cd: UnitDualQuat) -> Result<AdmittanceController, ExperimentError> {
+    let kind = if name == "ACLog" {
+        AdmittanceKind::AcLog
+    } else {
+        AdmittanceKind::AcLogOnly
+    };
+    admittance_at(&isotropic_law(kind, 1.5, 300.0, 100.0), x_cd)
 }
 
-impl Outer {
-    fn new(name: &str, x_cd: UnitDualQuat) -> Result<Outer, ExperimentError> {
-        let inertia = Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?;
-        let damping = Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?;
-        Ok(if name == "ACLog" {
-            let mut a = AcLog::new(AcLogParams {
-                inertia,
-                damping,
-                stiffness_rotation: Spd3::scaled_identity(100.0)
-                    .map_err(ExperimentError::unsuitable)?,
-                stiffness_translation: Spd3::scaled_identity(100.0)
-                    .map_err(ExperimentError::unsuitable)?,
-                unwinding_switch: true,
-            });
-            a.reset(x_cd, Vec6::zeros());
-            Outer::Log(a)
-        } else {
-            let mut a = AcLogOnly::new(AcLogOnlyParams {
-                inertia,
-                damping,
-                stiffness: Spd6::scaled_identity(100.0).map_err(ExperimentError::unsuitable)?,
-            });
-            a.reset(x_cd, Vec6::zeros());
-            Outer::LogOnly(a)
-        })
-    }
-
-    fn step(&mut self, input: &AdmittanceInput) -> Option<PoseTrajectory> {
-        match self {
-            Outer::LogOnly(a) => a.step(input, T).ok(),
-            Outer::Log(a) => a.step(input, T).ok(),
-        }
-    }
+/// One of the three task-space inner loops of 5.4 (TIDFL, TPID, TAC with the ACD adaptation):
+/// the joint-equivalent gains `K_Pq = 25`, `K_Dq = 10`, `K_Iq = 10` with E5's integral clamps;
+/// TAC with `alpha = 0.5`, `L = 0.1` and the initial estimates of 5.2.3.
+fn inner_loop(name: &str, model: &SerialChain) -> Result<MotionController, ExperimentError> {
+    let (kp, kd, ki) = (25.0, 10.0, 10.0);
+    let law = match name {
+        "TIDFL" => InnerLoop::Tidfl { kp, kd, ki },
+        "TPID" => InnerLoop::Tpid { kp, kd, ki },
+        _ => InnerLoop::Tac {
+            kp,
+            kd,
+            ki,
+            alpha: 0.5,
+            rate: 0.1,
+            initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+        },
+    };
+    MotionController::new(&law, model).map_err(ExperimentError::unsuitable)
 }
 
-/// One of the three task-space inner loops.
-enum Inner {
-    Task(Box<TaskSpaceController>),
-    Tac(Box<TaskAdaptive>),
-}
-
-fn task_gains() -> TaskGains {
-    TaskGains {
-        joint: JointGains::uniform(7, 25.0, 10.0, 10.0, 1.0),
-        integral_limits: [1.0, 1.0, 1.0, 1.0, 0.06, 0.06, 0.06, 0.06],
+/// TAC: `(cond M, cond(M + D))` of the last step; `D` shares the eigenvectors of `M`, so the
+/// eigenvalues of `M + D` are `sigma_k + a_k`.
+fn conditioning(inner: &MotionController) -> Option<(f64, f64)> {
+    let MotionController::TaskAdaptive(c) = inner else {
+        return None;
+    };
+    let s = c.adaptive().mass_matrix_singular_values();
+    let a = c.adaptive().estimates();
+    let n = a.len();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for j in 0..n {
+        lo = lo.min(s[j] + a[j]);
+        hi = hi.max(s[j] + a[j]);
     }
-}
-
-impl Inner {
-    fn new(name: &str, model: &SerialChain) -> Result<Inner, ExperimentError> {
-        Ok(match name {
-            "TIDFL" => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tidfl, task_gains(), model)
-                    .map_err(ExperimentError::unsuitable)?,
-            )),
-            "TPID" => Inner::Task(Box::new(
-                TaskSpaceController::new(TaskLaw::Tpid, task_gains(), model)
-                    .map_err(ExperimentError::unsuitable)?,
-            )),
-            _ => Inner::Tac(Box::new(
-                TaskAdaptive::new(
-                    task_gains(),
-                    AdaptiveParams {
-                        gains: JointGains::uniform(7, 25.0, 10.0, 10.0, 1.0),
-                        alpha: 0.5,
-                        rates: vec![0.1; 7],
-                        initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
-                        kind: AdaptiveKind::Acd {
-                            return_rate: vec![1.0; 7],
-                        },
-                    },
-                    model,
-                )
-                .map_err(ExperimentError::unsuitable)?,
-            )),
-        })
-    }
-
-    fn step(
-        &mut self,
-        model: &SerialChain,
-        q: &[f64],
-        qd: &[f64],
-        reference: &PoseTrajectory,
-    ) -> Option<&[f64]> {
-        match self {
-            Inner::Task(c) => c.step(model, q, qd, reference, T).ok(),
-            Inner::Tac(c) => c.step(model, q, qd, reference, T).ok(),
-        }
-    }
-
-    /// TAC: `(cond M, cond(M + D))` of the last step; `D` shares the eigenvectors of `M`, so
-    /// the eigenvalues of `M + D` are `sigma_k + a_k`.
-    fn conditioning(&self) -> Option<(f64, f64)> {
-        let Inner::Tac(c) = self else { return None };
-        let s = c.adaptive().mass_matrix_singular_values();
-        let a = c.adaptive().estimates();
-        let n = a.len();
-        let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-        for j in 0..n {
-            lo = lo.min(s[j] + a[j]);
-            hi = hi.max(s[j] + a[j]);
-        }
-        Some((s[0] / s[n - 1], hi / lo))
-    }
+    Some((s[0] / s[n - 1], hi / lo))
 }
 
 /// The metrics of one run (5.4.3.2-3, 5.4.4), `NaN` where it diverged.
@@ -252,8 +182,8 @@ fn run_one(
     let n = model.dof();
     let mut data = ChainData::new(model);
     let x0 = *forward_kinematics(model, &mut data, q0).map_err(ExperimentError::unsuitable)?;
-    let mut outer = Outer::new(outer_name, x0.inverse() * x_d)?;
-    let mut inner = Inner::new(inner_name, model)?;
+    let mut outer = outer_loop(outer_name, x0.inverse() * x_d)?;
+    let mut inner = inner_loop(inner_name, model)?;
     let mut filter = JointFilter::new(n, 0.3).map_err(ExperimentError::unsuitable)?;
     let (mut arm, limits) = plant_arm(plant, q0)?;
     let desired = PoseTrajectory::at_rest(x_d);
@@ -269,11 +199,14 @@ fn run_one(
         let w_ref = env.wrench(t, &x, &Vec3::zeros());
         let r_inv = x.rotation().inverse();
         let w_eff = PureDualQuat::new(r_inv.rotate(&w_ref.primary), r_inv.rotate(&w_ref.dual));
-        let Some(compliant) = outer.step(&AdmittanceInput {
-            desired,
-            wrench: w_eff,
-            r_eff: x.rotation(),
-        }) else {
+        let Ok(compliant) = outer.step(
+            &AdmittanceInput {
+                desired,
+                wrench: w_eff,
+                r_eff: x.rotation(),
+            },
+            T,
+        ) else {
             return Ok(Metrics::diverged());
         };
         let (xv, xcv) = (x.vec8(), compliant.x.vec8());
@@ -282,7 +215,8 @@ fn run_one(
         out.add(compliant.ddx.vec8().norm());
         let (q_hat, qd_hat) = filter.update(&q, T);
         let (q_hat, qd_hat) = (q_hat.to_vec(), qd_hat.to_vec());
-        let Some(cmd) = inner.step(model, &q_hat, &qd_hat, &compliant) else {
+        let Ok(MotionOutput::Torque(cmd)) = inner.step(model, &q_hat, &qd_hat, &compliant, T)
+        else {
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(cmd);
@@ -291,7 +225,7 @@ fn run_one(
         for i in 0..n {
             tau[i] = tau[i].clamp(-limits[i], limits[i]);
         }
-        let cond = inner.conditioning();
+        let cond = conditioning(&inner);
         if let Some((cm, cmd)) = cond
             && cmd >= cm
         {
@@ -823,15 +757,18 @@ mod tests {
     fn path(name: &str, wrench: PureDualQuat) -> Vec<UnitDualQuat> {
         let x_d = UnitDualQuat::IDENTITY;
         let x_c0 = displaced();
-        let mut outer = Outer::new(name, x_c0.inverse() * x_d).unwrap();
+        let mut outer = outer_loop(name, x_c0.inverse() * x_d).unwrap();
         let mut out = Vec::new();
         for _ in 0..2000 {
             let c = outer
-                .step(&AdmittanceInput {
-                    desired: PoseTrajectory::at_rest(x_d),
-                    wrench,
-                    r_eff: x_c0.rotation(),
-                })
+                .step(
+                    &AdmittanceInput {
+                        desired: PoseTrajectory::at_rest(x_d),
+                        wrench,
+                        r_eff: x_c0.rotation(),
+                    },
+                    T,
+                )
                 .unwrap();
             out.push(c.x);
         }

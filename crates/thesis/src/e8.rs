@@ -18,11 +18,9 @@ use core::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::admittance::{
-    AcIm, AcImParams, AcLog, AcLogParams, AdmittanceInput, AdmittanceStepError, PoseTrajectory,
-};
+use control::Spd6;
+use control::admittance::{AdmittanceInput, AdmittanceKind, AdmittanceLaw, PoseTrajectory};
 use control::kinematic::{SecondOrderKinematic, SecondOrderParams};
-use control::{Spd3, Spd6};
 use dq::unwinding::switched_log;
 use dq::{PureDualQuat, UnitDualQuat, Vec3, Vec6};
 use model::{ChainData, SerialChain};
@@ -31,8 +29,8 @@ use serde_json::{Value, json};
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, INITIAL_CONFIGURATIONS, as_series, load_chain, median, num, rot_z_half, thirty_runs,
-    write,
+    Curves, INITIAL_CONFIGURATIONS, admittance_at, as_series, law_name, load_chain, median, num,
+    rot_z_half, thirty_runs, write,
 };
 use plot::line_plot;
 
@@ -50,25 +48,9 @@ const LOST_TRACKING: f64 = 1e-3;
 /// Every how many steps a sample goes to the CSV files and the plots (20 ms).
 const SAMPLE_EVERY: usize = 20;
 
-/// The two admittance laws compared.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum LawKind {
-    /// ACLog (4.20) with the unwinding switch (4.24).
-    AcLog,
-    /// ACIm (D.1).
-    AcIm,
-}
-
-impl LawKind {
-    fn name(self) -> &'static str {
-        match self {
-            LawKind::AcLog => "ACLog",
-            LawKind::AcIm => "ACIm",
-        }
-    }
-}
-
-const LAWS: [LawKind; 2] = [LawKind::AcLog, LawKind::AcIm];
+/// The two admittance laws compared: ACLog (4.20) with the unwinding switch (4.24), and ACIm
+/// (D.1), each run as the [`control::admittance::AdmittanceController`] of its law.
+const LAWS: [AdmittanceKind; 2] = [AdmittanceKind::AcLog, AdmittanceKind::AcIm];
 
 /// A desired apparent impedance: the diagonals of `M_d` and `B_d` (acting on the twist `[omega;
 /// v]`, rotation first), `K_phi` and `K_p`.
@@ -81,6 +63,31 @@ pub(crate) struct Impedance {
 }
 
 impl Impedance {
+    /// The law `kind` with this impedance (ACLogOnly with `K_d` of [`Impedance::stiffness`]).
+    fn law(&self, kind: AdmittanceKind) -> AdmittanceLaw {
+        let (inertia, damping) = (self.inertia, self.damping);
+        let (stiffness_rotation, stiffness_translation) = (self.k_phi, self.k_p);
+        match kind {
+            AdmittanceKind::AcIm => AdmittanceLaw::Acim {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            },
+            AdmittanceKind::AcLog => AdmittanceLaw::Aclog {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            },
+            AdmittanceKind::AcLogOnly => AdmittanceLaw::AclogOnly {
+                inertia,
+                damping,
+                stiffness: self.stiffness(),
+            },
+        }
+    }
+
     /// The diagonal of `K_d = diag(K_phi, K_p)` (5.5.4.2), in the order of `e = [phi n; p]`.
     fn stiffness(&self) -> [f64; 6] {
         let (r, t) = (self.k_phi, self.k_p);
@@ -105,61 +112,6 @@ pub(crate) const NON_ISOTROPIC: Impedance = Impedance {
     k_phi: [92.0, 92.0, 90.0],
     k_p: [95.0, 95.0, 100.0],
 };
-
-/// One of the two laws with its state.
-enum Law {
-    Log(Box<AcLog>),
-    Im(Box<AcIm>),
-}
-
-impl Law {
-    fn new(kind: LawKind, imp: &Impedance) -> Result<Law, ExperimentError> {
-        let inertia = Spd6::diagonal(imp.inertia).map_err(ExperimentError::unsuitable)?;
-        let damping = Spd6::diagonal(imp.damping).map_err(ExperimentError::unsuitable)?;
-        let stiffness_rotation = Spd3::diagonal(imp.k_phi).map_err(ExperimentError::unsuitable)?;
-        let stiffness_translation = Spd3::diagonal(imp.k_p).map_err(ExperimentError::unsuitable)?;
-        Ok(match kind {
-            LawKind::AcLog => Law::Log(Box::new(AcLog::new(AcLogParams {
-                inertia,
-                damping,
-                stiffness_rotation,
-                stiffness_translation,
-                unwinding_switch: true,
-            }))),
-            LawKind::AcIm => Law::Im(Box::new(AcIm::new(AcImParams {
-                inertia,
-                damping,
-                stiffness_rotation,
-                stiffness_translation,
-            }))),
-        })
-    }
-
-    fn reset(&mut self, x_cd: UnitDualQuat) {
-        match self {
-            Law::Log(l) => l.reset(x_cd, Vec6::zeros()),
-            Law::Im(l) => l.reset(x_cd, Vec6::zeros()),
-        }
-    }
-
-    fn step(
-        &mut self,
-        input: &AdmittanceInput,
-        dt: f64,
-    ) -> Result<PoseTrajectory, AdmittanceStepError> {
-        match self {
-            Law::Log(l) => l.step(input, dt),
-            Law::Im(l) => l.step(input, dt),
-        }
-    }
-
-    fn displacement(&self) -> UnitDualQuat {
-        match self {
-            Law::Log(l) => *l.displacement(),
-            Law::Im(l) => *l.displacement(),
-        }
-    }
-}
 
 /// `e = 2 vec6(log x_cd) = [phi n; p]` (5.5.4.2), with the log of the representative of `x_cd`
 /// nearer to 1 (4.24): the error is the short way to the pose, for both laws (`x_cd` and
@@ -249,7 +201,7 @@ pub(crate) struct Setup<'a> {
     pub(crate) x_cd0: UnitDualQuat,
     pub(crate) wrench: PureDualQuat,
     pub(crate) impedance: Impedance,
-    pub(crate) law: LawKind,
+    pub(crate) law: AdmittanceKind,
     pub(crate) seconds: f64,
     pub(crate) dt: f64,
 }
@@ -312,8 +264,7 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, ExperimentError> {
     let chain = s.chain;
     let n = chain.dof();
     let steps = (s.seconds / s.dt).round() as usize;
-    let mut law = Law::new(s.law, &s.impedance)?;
-    law.reset(s.x_cd0);
+    let mut law = admittance_at(&s.impedance.law(s.law), s.x_cd0)?;
     let mut inner = SecondOrderKinematic::new(
         SecondOrderParams {
             gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
@@ -535,7 +486,7 @@ fn study(
             seconds: STUDY_SECONDS,
             dt: DT,
         })?;
-        if i % 10 == 9 && law == LawKind::AcIm {
+        if i % 10 == 9 && law == AdmittanceKind::AcIm {
             progress(&format!("E8 {label}: run {} of 30 done", i + 1));
         }
         // keep the samples of the representative run only
@@ -637,13 +588,13 @@ fn compare(st: &Study) -> Value {
 }
 
 fn metrics_csv(csv: &mut String, study: &str, st: &Study, runs: &[crate::setup::Run]) {
-    for (l, law) in LAWS.iter().enumerate() {
+    for (l, law) in LAWS.into_iter().enumerate() {
         for (i, m) in st.metrics[l].iter().enumerate() {
             let _ = write!(
                 csv,
                 "{study},{i},{},{}",
                 runs.get(i).map(|r| r.start_index).unwrap_or(0),
-                law.name()
+                law_name(law)
             );
             for v in m.values() {
                 let _ = write!(csv, ",{v}");
@@ -756,13 +707,13 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     let mut rep = String::from("study,law,t,e,e_d,discrepancy,xcc,u,tracking_error\n");
     for (key, st) in &studies {
         let mut curves: Curves = Vec::new();
-        for (l, law) in LAWS.iter().enumerate() {
+        for (l, law) in LAWS.into_iter().enumerate() {
             let tr = &st.representative[l];
             for i in 0..tr.t.len() {
                 let _ = writeln!(
                     rep,
                     "{key},{},{},{},{},{},{},{},{}",
-                    law.name(),
+                    law_name(law),
                     tr.t[i],
                     tr.e[i],
                     tr.e_d[i],
@@ -773,7 +724,7 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
                 );
             }
             curves.push((
-                format!("|e|, {}", law.name()),
+                format!("|e|, {}", law_name(law)),
                 tr.t.iter().copied().zip(tr.e.iter().copied()).collect(),
             ));
             if l == 0 {
@@ -784,12 +735,12 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
             }
         }
         let disc: Curves = LAWS
-            .iter()
+            .into_iter()
             .enumerate()
             .map(|(l, law)| {
                 let tr = &st.representative[l];
                 (
-                    format!("discrepancy | |e_d| - |e| |, {}", law.name()),
+                    format!("discrepancy | |e_d| - |e| |, {}", law_name(law)),
                     tr.t.iter()
                         .zip(tr.e.iter().zip(&tr.e_d))
                         .map(|(&t, (&e, &ed))| (t, (ed - e).abs().max(1e-12)))
@@ -821,11 +772,11 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
         ] {
             let mut groups: Vec<(String, Vec<f64>)> = Vec::new();
             for k in range {
-                for (l, law) in LAWS.iter().enumerate() {
+                for (l, law) in LAWS.into_iter().enumerate() {
                     groups.push((
                         format!(
                             "{}: {}",
-                            law.name(),
+                            law_name(law),
                             METRIC_NAMES[k].rsplit('_').next().unwrap_or("")
                         ),
                         st.metrics[l].iter().map(|m| m.values()[k]).collect(),
@@ -870,7 +821,7 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
                 sp_csv,
                 "{},{},{},{},{},{},{},{}",
                 c.key,
-                law.name(),
+                law_name(law),
                 tr.t[i],
                 tr.e[i],
                 tr.e_d[i],
@@ -880,10 +831,10 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
             );
         }
         let entry = sp.entry(c.key.to_string()).or_insert_with(|| json!({}));
-        entry[law.name()] = special_numbers(tr);
+        entry[law_name(law)] = special_numbers(tr);
         let short = c.key.split(':').next().unwrap_or(c.key);
         groups[(j / 4).min(2)].push((
-            format!("{short}, {}", law.name()),
+            format!("{short}, {}", law_name(law)),
             tr.t.iter().copied().zip(tr.e.iter().copied()).collect(),
         ));
     }
@@ -1083,7 +1034,7 @@ mod tests {
             .unwrap()
         };
         let pi = rot_z_half(PI / 2.0);
-        let im = run(LawKind::AcIm, pi, PureDualQuat::ZERO);
+        let im = run(AdmittanceKind::AcIm, pi, PureDualQuat::ZERO);
         let span = im.e.iter().fold(0.0_f64, |m, e| m.max((e - PI).abs()));
         assert!(span < 1e-9, "ACIm's error norm moved by {span}");
         assert!(
@@ -1091,7 +1042,7 @@ mod tests {
             "the arm moved: {}",
             im.max_joint_motion
         );
-        let log = run(LawKind::AcLog, pi, PureDualQuat::ZERO);
+        let log = run(AdmittanceKind::AcLog, pi, PureDualQuat::ZERO);
         let end = *log.e.last().unwrap();
         // 1.5 e'' + 300 e' + 80 e = 0 leaves e^(-12 / 3.75) = 4 % after 12 s
         assert!(end < 0.06 * PI, "ACLog's error after 12 s: {end}");
@@ -1116,20 +1067,20 @@ mod tests {
         // rotation stays at pi while ACLog's returns
         let near = rot_z_half(PI / 2.0 - 0.002);
         let (t_log, t_im) = (
-            run(LawKind::AcLog, near, PureDualQuat::ZERO).settling_time(0.05),
-            run(LawKind::AcIm, near, PureDualQuat::ZERO).settling_time(0.05),
+            run(AdmittanceKind::AcLog, near, PureDualQuat::ZERO).settling_time(0.05),
+            run(AdmittanceKind::AcIm, near, PureDualQuat::ZERO).settling_time(0.05),
         );
         assert!(t_log.is_some() && t_im.is_none(), "{t_log:?} {t_im:?}");
         let w = PureDualQuat::new(Vec3::new(4.0, 0.8, 0.8), Vec3::zeros());
         let x_cd0 =
             UnitDualQuat::from_rotation_translation(&pi.rotation(), &Vec3::new(0.05, 0.01, 0.01));
-        let im = run(LawKind::AcIm, x_cd0, w);
+        let im = run(AdmittanceKind::AcIm, x_cd0, w);
         let rot = *im.angle.last().unwrap();
         assert!(
             (rot - PI).abs() < 1e-6,
             "ACIm's rotation under the wrench: {rot}"
         );
-        let log = run(LawKind::AcLog, x_cd0, w);
+        let log = run(AdmittanceKind::AcLog, x_cd0, w);
         assert!(*log.angle.last().unwrap() < 0.06 * PI);
     }
 }

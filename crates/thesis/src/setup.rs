@@ -6,13 +6,12 @@ use core::f64::consts::{FRAC_PI_2, PI};
 
 use std::path::{Path, PathBuf};
 
+use control::Spd6;
 use control::admittance::{
-    AcIm, AcImParams, AcLog, AcLogOnly, AcLogOnlyParams, AcLogParams, AdmittanceInput,
-    PoseTrajectory,
+    AdmittanceController, AdmittanceInput, AdmittanceKind, AdmittanceLaw, PoseTrajectory,
 };
 use control::kinematic::{FirstOrderKinematic, FirstOrderParams};
-use control::{Spd3, Spd6};
-use dq::{PureDualQuat, Quat, UnitDualQuat, UnitQuat, Vec6};
+use dq::{PureDualQuat, Quat, UnitDualQuat, UnitQuat};
 use model::kinematics::forward_kinematics;
 use model::{BimanualMobile, ChainData, DescriptionSource, MotorInertia, Robot, SerialChain};
 use nalgebra::DMatrix;
@@ -182,6 +181,58 @@ pub(crate) fn plant_arm(
     Ok((arm, plant.active_limits().map(|l| l.torque).collect()))
 }
 
+/// The admittance law `kind` with the isotropic gains of the studies: `M_d = inertia I`,
+/// `B_d = damping I` and `K_d = stiffness I` (ACLogOnly) or `K_p = K_phi = stiffness I` (ACLog,
+/// with the unwinding switch, and ACIm). E5's ACLogOnly is `(1.5, 300, 100)`, E6's ACLog
+/// `(1.5, 300, 100)`, E8's isotropic ACLog and ACIm `(1.5, 300, 80)`.
+pub(crate) fn isotropic_law(
+    kind: AdmittanceKind,
+    inertia: f64,
+    damping: f64,
+    stiffness: f64,
+) -> AdmittanceLaw {
+    let (inertia, damping) = ([inertia; 6], [damping; 6]);
+    match kind {
+        AdmittanceKind::AcLog => AdmittanceLaw::Aclog {
+            inertia,
+            damping,
+            stiffness_rotation: [stiffness; 3],
+            stiffness_translation: [stiffness; 3],
+        },
+        AdmittanceKind::AcLogOnly => AdmittanceLaw::AclogOnly {
+            inertia,
+            damping,
+            stiffness: [stiffness; 6],
+        },
+        AdmittanceKind::AcIm => AdmittanceLaw::Acim {
+            inertia,
+            damping,
+            stiffness_rotation: [stiffness; 3],
+            stiffness_translation: [stiffness; 3],
+        },
+    }
+}
+
+/// The admittance `law` built and started at rest from the displacement `x_cd = x_c^* x_d`.
+pub(crate) fn admittance_at(
+    law: &AdmittanceLaw,
+    x_cd: UnitDualQuat,
+) -> Result<AdmittanceController, ExperimentError> {
+    let mut a = AdmittanceController::new(law).map_err(ExperimentError::unsuitable)?;
+    a.reset_at_rest(x_cd);
+    Ok(a)
+}
+
+/// The thesis's name of an admittance law (`ACLog`, `ACLogOnly`, `ACIm`), as the summaries,
+/// CSV files and plots write it.
+pub(crate) fn law_name(kind: AdmittanceKind) -> &'static str {
+    match kind {
+        AdmittanceKind::AcLog => "ACLog",
+        AdmittanceKind::AcLogOnly => "ACLogOnly",
+        AdmittanceKind::AcIm => "ACIm",
+    }
+}
+
 // The 30 runs.
 //
 // The 30 runs of the thesis's statistical studies (E4, E5, E6, E8): three initial
@@ -255,51 +306,6 @@ fn admissible(
     sigma.iter().copied().fold(f64::INFINITY, f64::min) >= min_sigma
 }
 
-/// The compliant paths of the studies' admittance laws, stepped together.
-enum PathLaw {
-    LogOnly(AcLogOnly),
-    Log(AcLog),
-    Im(AcIm),
-}
-
-impl PathLaw {
-    fn all(x_cd: UnitDualQuat) -> Option<[PathLaw; 3]> {
-        let md = Spd6::scaled_identity(1.5).ok()?;
-        let bd = Spd6::scaled_identity(300.0).ok()?;
-        let k80 = Spd3::scaled_identity(80.0).ok()?;
-        let mut a = AcLogOnly::new(AcLogOnlyParams {
-            inertia: md,
-            damping: bd,
-            stiffness: Spd6::scaled_identity(100.0).ok()?,
-        });
-        a.reset(x_cd, Vec6::zeros());
-        let mut b = AcLog::new(AcLogParams {
-            inertia: md,
-            damping: bd,
-            stiffness_rotation: k80,
-            stiffness_translation: k80,
-            unwinding_switch: true,
-        });
-        b.reset(x_cd, Vec6::zeros());
-        let mut c = AcIm::new(AcImParams {
-            inertia: md,
-            damping: bd,
-            stiffness_rotation: k80,
-            stiffness_translation: k80,
-        });
-        c.reset(x_cd, Vec6::zeros());
-        Some([PathLaw::LogOnly(a), PathLaw::Log(b), PathLaw::Im(c)])
-    }
-
-    fn step(&mut self, input: &AdmittanceInput, dt: f64) -> Option<PoseTrajectory> {
-        match self {
-            PathLaw::LogOnly(a) => a.step(input, dt).ok(),
-            PathLaw::Log(a) => a.step(input, dt).ok(),
-            PathLaw::Im(a) => a.step(input, dt).ok(),
-        }
-    }
-}
-
 /// Whether the arm can follow the free-motion compliant paths from `q0` towards `goal`
 /// (module documentation).
 fn path_feasible(chain: &SerialChain, data: &mut ChainData, q0: &[f64], goal: &[f64]) -> bool {
@@ -309,9 +315,18 @@ fn path_feasible(chain: &SerialChain, data: &mut ChainData, q0: &[f64], goal: &[
     ) else {
         return false;
     };
-    let Some(laws) = PathLaw::all(x0.inverse() * x_d) else {
-        return false;
-    };
+    let x_cd = x0.inverse() * x_d;
+    let mut laws = Vec::with_capacity(3);
+    for (kind, stiffness) in [
+        (AdmittanceKind::AcLogOnly, 100.0),
+        (AdmittanceKind::AcLog, 80.0),
+        (AdmittanceKind::AcIm, 80.0),
+    ] {
+        let Ok(law) = admittance_at(&isotropic_law(kind, 1.5, 300.0, stiffness), x_cd) else {
+            return false;
+        };
+        laws.push(law);
+    }
     let Ok(gain) = Spd6::scaled_identity(50.0) else {
         return false;
     };
@@ -329,7 +344,7 @@ fn path_feasible(chain: &SerialChain, data: &mut ChainData, q0: &[f64], goal: &[
         };
         let mut q = q0.to_vec();
         for k in 0..12_500 {
-            let Some(compliant) = law.step(
+            let Ok(compliant) = law.step(
                 &AdmittanceInput {
                     desired,
                     wrench: PureDualQuat::ZERO,
