@@ -9,11 +9,11 @@ use model::dynamics::{mass_matrix, mass_matrix_condition_number};
 use model::{ChainData, MotorInertia};
 use plot::line_plot;
 use serde_json::{Value, json};
-use sim::{Integrator, SimStepError, TorqueArm, TorqueArmParams};
+use sim::SimStepError;
 
 use crate::ExperimentError;
 use crate::registry::Context;
-use crate::setup::{as_series, load_chain, num, write};
+use crate::setup::{as_series, load_chain, num, torque_arm, write};
 
 /// E1 (5.1): the LBR4+ under zero torque with friction 0.01 qd, T = 25 ms, from q0, with 7, 5
 /// and 3 free joints.
@@ -41,16 +41,7 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     let mut summary = serde_json::Map::new();
     for (name, chain) in &variants {
         let n = chain.dof();
-        let mut arm = TorqueArm::new(
-            chain,
-            TorqueArmParams {
-                motor_inertia: MotorInertia::Exclude,
-                friction: vec![0.01; n],
-                integrator: Integrator::SemiImplicitEuler,
-            },
-            &q0[..n],
-        )
-        .map_err(ExperimentError::unsuitable)?;
+        let mut arm = torque_arm(chain, MotorInertia::Exclude, vec![0.01; n], &q0[..n])?;
         let mut data = ChainData::new(chain);
         let zeros = vec![0.0; n];
         let (mut speeds, mut conds) = (Vec::new(), Vec::new());

@@ -4,15 +4,15 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::admittance::AcLogParams;
-use control::{Spd3, Spd6};
 use dq::{PureDualQuat, UnitDualQuat, Vec3};
 use plot::line_plot;
 use serde_json::{Value, json};
 
 use crate::ExperimentError;
 use crate::registry::Context;
-use crate::setup::{Curves, as_series, load_bimanual_mobile, num, write};
+use crate::setup::{
+    Curves, as_series, isotropic_aclog, kinematic_params, load_bimanual_mobile, num, write,
+};
 
 /// E10 (5.6): BAZAR's whole body, the whole-body admittance (4.1.4) outside (E8's gains: the
 /// thesis gives none for E10) and the whole-body kinematic controller (4.2.3) inside, the base
@@ -20,29 +20,14 @@ use crate::setup::{Curves, as_series, load_bimanual_mobile, num, write};
 /// end-effector for 25 s, then nothing, 50 s in all.
 pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::admittance::{PoseTrajectory, WholeBodyAdmittance, WholeBodyAdmittanceInput};
-    use control::kinematic::{SecondOrderParams, WholeBodyKinematic};
+    use control::kinematic::WholeBodyKinematic;
     use model::cooperative::external_internal_wrenches;
     use model::whole_body::whole_body_kinematics;
     let robot = load_bimanual_mobile(ctx.robots, "bazar.toml")?;
-    let p = AcLogParams {
-        inertia: Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
-        damping: Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?,
-        stiffness_rotation: Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?,
-        stiffness_translation: Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?,
-        unwinding_switch: true,
-    };
+    let p = isotropic_aclog(1.5, 300.0, 80.0, true)?;
     let mut admittance = WholeBodyAdmittance::new(p, p);
-    let mut inner = WholeBodyKinematic::new(
-        SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
-            dissipation: 1.0,
-            unwinding_switch: true,
-            rank_tolerance: 1e-9,
-        },
-        &robot,
-    )
-    .map_err(ExperimentError::unsuitable)?;
+    let mut inner = WholeBodyKinematic::new(kinematic_params()?, &robot)
+        .map_err(ExperimentError::unsuitable)?;
     let arm = [0.0, 0.8726, 0.0, -2.0, 0.0, 0.0, 0.0];
     let q0: Vec<f64> = [0.0, 0.0, 0.0]
         .iter()

@@ -4,8 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::admittance::{AcLog, AcLogParams};
-use control::{Spd3, Spd6};
+use control::admittance::{AdmittanceController, AdmittanceLaw};
 use dq::{PureDualQuat, Vec3};
 use model::ChainData;
 use plot::line_plot;
@@ -13,33 +12,20 @@ use serde_json::{Value, json};
 
 use crate::ExperimentError;
 use crate::registry::Context;
-use crate::setup::{Curves, as_series, load_chain, num, write};
+use crate::setup::{Curves, as_series, kinematic_params, load_chain, num, write};
 
 /// E11 (5.5.3): the LWR4+ at E5's q(0), ACLog (M_d = 1.5 I, B_d = 200 I, K_p = K_phi = 20 I)
 /// outside, the second-order kinematic controller (K_P = 25, K_D = 10, k_dis = 1) inside, the
 /// position-actuated arm as the plant; a 0.74 kg object carried from 2 s to 12 s, 40 s in all.
 pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
     use control::admittance::{AdmittanceInput, PoseTrajectory};
-    use control::kinematic::{SecondOrderKinematic, SecondOrderParams};
+    use control::kinematic::SecondOrderKinematic;
     let lwr = load_chain(ctx.robots, "lwr4plus.toml")?;
-    let mut aclog = AcLog::new(AcLogParams {
-        inertia: Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
-        damping: Spd6::scaled_identity(200.0).map_err(ExperimentError::unsuitable)?,
-        stiffness_rotation: Spd3::scaled_identity(20.0).map_err(ExperimentError::unsuitable)?,
-        stiffness_translation: Spd3::scaled_identity(20.0).map_err(ExperimentError::unsuitable)?,
-        unwinding_switch: true,
-    });
-    let mut inner = SecondOrderKinematic::new(
-        SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
-            dissipation: 1.0,
-            unwinding_switch: true,
-            rank_tolerance: 1e-9,
-        },
-        &lwr,
-    )
-    .map_err(ExperimentError::unsuitable)?;
+    // the cell's default law is E11's
+    let mut aclog = AdmittanceController::new(&AdmittanceLaw::default_aclog())
+        .map_err(ExperimentError::unsuitable)?;
+    let mut inner = SecondOrderKinematic::new(kinematic_params()?, &lwr)
+        .map_err(ExperimentError::unsuitable)?;
     let q0 = [
         0.0,
         0.5,

@@ -10,25 +10,19 @@ use serde_json::{Value, json};
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, JOINT_GOAL, JOINT_START, as_series, load_chain, num, run_plant,
-    with_motor_inertia_scaled, write,
+    Curves, JOINT_START, as_series, joint_adaptive, joint_goal_reference, load_chain, num,
+    run_plant, with_motor_inertia_scaled, write,
 };
 
 /// E2 (5.2.1-5.2.2): AC against ACM on E3's motion (KP 9, KD 6, alpha 1.5, L 0.15), beta 1e-3,
 /// a(0) = 0.05 each, for T = 0.05, 0.025, 0.01 and 0.005 s over 50 s, the plant `M + 2 Mm` (E3
 /// shows the assumed `Mm` is too small for the largest steps): the lowest estimate of each.
 pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
-    use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
+    use control::dynamic::AdaptiveKind;
     let lbr = load_chain(ctx.robots, "lbr4plus.toml")?;
-    let (q0, qd) = (JOINT_START, JOINT_GOAL);
+    let q0 = JOINT_START;
     let plant_chain = with_motor_inertia_scaled(&lbr, 2.0)?;
-    let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
-    let zeros = [0.0; 7];
-    let reference = JointReference {
-        q: &qd,
-        qd: &zeros,
-        qdd: &zeros,
-    };
+    let reference = joint_goal_reference();
     let mut csv = String::from("law,T,t,lowest_estimate\n");
     let mut curves: Curves = Vec::new();
     let mut summary = serde_json::Map::new();
@@ -38,17 +32,7 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
             ("AC", AdaptiveKind::Ac),
             ("ACM", AdaptiveKind::Acm { beta: 1e-3 }),
         ] {
-            let mut c = Adaptive::new(
-                AdaptiveParams {
-                    gains: gains.clone(),
-                    alpha: 1.5,
-                    rates: vec![0.15; 7],
-                    initial: vec![0.05; 7],
-                    kind,
-                },
-                &lbr,
-            )
-            .map_err(ExperimentError::unsuitable)?;
+            let mut c = joint_adaptive(&lbr, vec![0.05; 7], kind)?;
             // read by both closures: a cell
             let lowest = std::cell::Cell::new(f64::INFINITY);
             let mut pts = Vec::new();

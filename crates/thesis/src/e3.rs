@@ -12,8 +12,8 @@ use serde_json::{Value, json};
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, JOINT_GOAL, JOINT_START, as_series, load_chain, num, run_plant,
-    with_motor_inertia_scaled, write,
+    Curves, INITIAL_ESTIMATES, JOINT_GOAL, JOINT_START, as_series, joint_adaptive, joint_gains,
+    joint_goal_reference, load_chain, num, run_plant, with_motor_inertia_scaled, write,
 };
 
 /// E3 (5.2.3): the LBR4+ in joint space from `q0` to `q_d` (KP 9, KD 6, KI 0; ACM with alpha 1.5,
@@ -22,20 +22,11 @@ use crate::setup::{
 /// depends on it (at 25 ms the explicit integration needs enough reflected inertia at the
 /// wrist), so the study is made for several `s`.
 pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
-    use control::dynamic::{
-        Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
-    };
+    use control::dynamic::{AdaptiveKind, Idfl, PidGravity};
     let lbr = load_chain(ctx.robots, "lbr4plus.toml")?;
     let (q0, qd) = (JOINT_START, JOINT_GOAL);
-    let a0 = vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02];
     let dt = 0.025;
-    let gains = JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0);
-    let zeros = [0.0; 7];
-    let reference = JointReference {
-        q: &qd,
-        qd: &zeros,
-        qdd: &zeros,
-    };
+    let reference = joint_goal_reference();
     let mut csv = String::from("mm_scale,controller,t,error_norm\n");
     let mut curves: Curves = Vec::new();
     let mut summary = serde_json::Map::new();
@@ -43,20 +34,14 @@ pub(crate) fn run(ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
         let plant_chain = with_motor_inertia_scaled(&lbr, scale)?;
         let mut by_law = serde_json::Map::new();
         for law in ["IDFL", "PID", "ACM"] {
-            let mut idfl = Idfl::new(gains.clone(), &lbr).map_err(ExperimentError::unsuitable)?;
+            let mut idfl = Idfl::new(joint_gains(), &lbr).map_err(ExperimentError::unsuitable)?;
             let mut pid =
-                PidGravity::new(gains.clone(), &lbr).map_err(ExperimentError::unsuitable)?;
-            let mut acm = Adaptive::new(
-                AdaptiveParams {
-                    gains: gains.clone(),
-                    alpha: 1.5,
-                    rates: vec![0.15; 7],
-                    initial: a0.clone(),
-                    kind: AdaptiveKind::Acm { beta: 0.015 },
-                },
+                PidGravity::new(joint_gains(), &lbr).map_err(ExperimentError::unsuitable)?;
+            let mut acm = joint_adaptive(
                 &lbr,
-            )
-            .map_err(ExperimentError::unsuitable)?;
+                INITIAL_ESTIMATES.to_vec(),
+                AdaptiveKind::Acm { beta: 0.015 },
+            )?;
             let mut pts = Vec::new();
             let mut q = q0.to_vec();
             let mut csv_rows = String::new();

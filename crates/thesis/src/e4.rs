@@ -16,16 +16,16 @@ use std::path::Path;
 use control::dynamic::{
     Adaptive, AdaptiveKind, AdaptiveParams, Idfl, JointGains, JointReference, PidGravity,
 };
-use control::filter::JointFilter;
 use dq::PureDualQuat;
-use model::dynamics::{gravity, mass_matrix_condition_number};
+use model::dynamics::mass_matrix_condition_number;
 use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
 
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, Run, as_series, draws_summary, load_chain, median, plant_arm, thirty_runs,
+    Curves, FilteredTorquePlant, INITIAL_ESTIMATES, Run, acd_conditioning, as_series,
+    draws_summary, load_chain, median, thirty_runs, torque_beyond_gravity,
     with_motor_inertia_scaled, write,
 };
 use plot::{box_plot, line_plot};
@@ -134,7 +134,7 @@ impl Law {
                         gains,
                         alpha: 0.5,
                         rates: vec![0.1; n],
-                        initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+                        initial: INITIAL_ESTIMATES.to_vec(),
                         kind: AdaptiveKind::Acd {
                             return_rate: vec![1.0; n],
                         },
@@ -200,8 +200,7 @@ fn run_one(
 ) -> Result<Metrics, ExperimentError> {
     let n = model.dof();
     let mut law = Law::new(law_name, model)?;
-    let mut filter = JointFilter::new(n, 0.3).map_err(ExperimentError::unsuitable)?;
-    let (mut arm, limits) = plant_arm(plant, &run.q0)?;
+    let mut arm = FilteredTorquePlant::new(plant, &run.q0, T, SUBSTEPS)?;
     let zeros = vec![0.0; n];
     let reference = JointReference {
         q: &run.goal,
@@ -238,38 +237,22 @@ fn run_one(
         }
         designed_error_step(&mut designed, T);
         // the controller on the filtered measurement
-        let (q_hat, qd_hat) = filter.update(&q, T);
-        let (q_hat, qd_hat) = (q_hat.to_vec(), qd_hat.to_vec());
+        let (q_hat, qd_hat) = arm.filtered();
         let Some(out) = law.step(model, &q_hat, &qd_hat, &reference) else {
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(out);
-        let g = gravity(model, &mut data, &q_hat).map_err(ExperimentError::unsuitable)?;
-        let u: f64 = (0..n).map(|i| (tau[i] - g[i]).powi(2)).sum::<f64>().sqrt();
+        let u = torque_beyond_gravity(model, &mut data, &q_hat, &tau)?;
         u2 += u * u * T;
         u_max = u_max.max(u);
         u_sum += u;
-        let mut clamped = false;
-        for i in 0..n {
-            if tau[i].abs() > limits[i] {
-                tau[i] = tau[i].clamp(-limits[i], limits[i]);
-                clamped = true;
-            }
-        }
-        saturated += usize::from(clamped);
-        // Theorem 4.3: cond(M + D) < cond(M). D shares the eigenvectors of M, so the
-        // eigenvalues of M + D are sigma_k + a_k.
+        saturated += usize::from(arm.clamp(&mut tau));
+        // Theorem 4.3: cond(M + D) < cond(M)
         let mut cond_md = f64::NAN;
         if let Law::Acd(c) = &law {
-            let s = c.mass_matrix_singular_values();
-            let a = c.estimates();
-            let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-            for j in 0..n {
-                lo = lo.min(s[j] + a[j]);
-                hi = hi.max(s[j] + a[j]);
-            }
-            cond_md = hi / lo;
-            if cond_md >= s[0] / s[n - 1] {
+            let (cond_m, cond_m_plus_d) = acd_conditioning(c);
+            cond_md = cond_m_plus_d;
+            if cond_md >= cond_m {
                 violations += 1;
             }
         }
@@ -284,15 +267,7 @@ fn run_one(
                 tr.cond_md.push((t, cond_md));
             }
         }
-        for _ in 0..SUBSTEPS {
-            if arm
-                .step(plant, &tau, &PureDualQuat::ZERO, T / SUBSTEPS as f64)
-                .is_err()
-            {
-                return Ok(Metrics::diverged());
-            }
-        }
-        if !arm.q().iter().all(|x| x.abs() < 100.0) {
+        if !arm.hold(&tau, |_| Ok(PureDualQuat::ZERO))? {
             return Ok(Metrics::diverged());
         }
     }
@@ -621,11 +596,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
     use super::*;
-
-    fn lwr() -> SerialChain {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/robots");
-        load_chain(Path::new(path), "lwr4plus.toml").unwrap()
-    }
+    use crate::setup::tests::lwr;
 
     /// The headline of E4 on one of its runs, shortened to 8 s: with the motor inertias in the
     /// plant and not in the model, IDFL's wrist is left far behind PID and ACD, which agree;

@@ -18,10 +18,9 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use control::admittance::{AdmittanceController, AdmittanceInput, AdmittanceKind, PoseTrajectory};
-use control::filter::JointFilter;
 use control::motion::{InnerLoop, MotionController, MotionOutput};
 use dq::{PureDualQuat, UnitDualQuat, Vec3};
-use model::dynamics::{gravity, mass_matrix_condition_number};
+use model::dynamics::mass_matrix_condition_number;
 use model::kinematics::forward_kinematics;
 use model::{ChainData, MotorInertia, SerialChain};
 use serde_json::{Value, json};
@@ -30,8 +29,9 @@ use sim::Environment;
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, INITIAL_CONFIGURATIONS, Run, admittance_at, as_series, draws_summary, isotropic_law,
-    load_chain, median, plant_arm, thirty_runs, with_motor_inertia_scaled, write,
+    Curves, FilteredTorquePlant, INITIAL_CONFIGURATIONS, INITIAL_ESTIMATES, Run, acd_conditioning,
+    admittance_at, as_series, draws_summary, isotropic_law, load_chain, median, thirty_runs,
+    torque_beyond_gravity, with_motor_inertia_scaled, write,
 };
 use plot::{box_plot, line_plot};
 
@@ -78,27 +78,18 @@ fn inner_loop(name: &str, model: &SerialChain) -> Result<MotionController, Exper
             ki,
             alpha: 0.5,
             rate: 0.1,
-            initial: vec![0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02],
+            initial: INITIAL_ESTIMATES.to_vec(),
         },
     };
     MotionController::new(&law, model).map_err(ExperimentError::unsuitable)
 }
 
-/// TAC: `(cond M, cond(M + D))` of the last step; `D` shares the eigenvectors of `M`, so the
-/// eigenvalues of `M + D` are `sigma_k + a_k`.
+/// TAC: `(cond M, cond(M + D))` of the last step, of its ACD adaptation.
 fn conditioning(inner: &MotionController) -> Option<(f64, f64)> {
-    let MotionController::TaskAdaptive(c) = inner else {
-        return None;
-    };
-    let s = c.adaptive().mass_matrix_singular_values();
-    let a = c.adaptive().estimates();
-    let n = a.len();
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
-    for j in 0..n {
-        lo = lo.min(s[j] + a[j]);
-        hi = hi.max(s[j] + a[j]);
+    match inner {
+        MotionController::TaskAdaptive(c) => Some(acd_conditioning(c.adaptive())),
+        _ => None,
     }
-    Some((s[0] / s[n - 1], hi / lo))
 }
 
 /// The metrics of one run (5.4.3.2-3, 5.4.4), `NaN` where it diverged.
@@ -184,8 +175,7 @@ fn run_one(
     let x0 = *forward_kinematics(model, &mut data, q0).map_err(ExperimentError::unsuitable)?;
     let mut outer = outer_loop(outer_name, x0.inverse() * x_d)?;
     let mut inner = inner_loop(inner_name, model)?;
-    let mut filter = JointFilter::new(n, 0.3).map_err(ExperimentError::unsuitable)?;
-    let (mut arm, limits) = plant_arm(plant, q0)?;
+    let mut arm = FilteredTorquePlant::new(plant, q0, T, SUBSTEPS)?;
     let desired = PoseTrajectory::at_rest(x_d);
     let (mut dis, mut out, mut inn) = (Acc::default(), Acc::default(), Acc::default());
     let mut violations = 0;
@@ -213,18 +203,14 @@ fn run_one(
         let d = (0..8).map(|r| (xv[r] - xcv[r]).powi(2)).sum::<f64>().sqrt();
         dis.add(d);
         out.add(compliant.ddx.vec8().norm());
-        let (q_hat, qd_hat) = filter.update(&q, T);
-        let (q_hat, qd_hat) = (q_hat.to_vec(), qd_hat.to_vec());
+        let (q_hat, qd_hat) = arm.filtered();
         let Ok(MotionOutput::Torque(cmd)) = inner.step(model, &q_hat, &qd_hat, &compliant, T)
         else {
             return Ok(Metrics::diverged());
         };
         tau.copy_from_slice(cmd);
-        let g = gravity(model, &mut data, &q_hat).map_err(ExperimentError::unsuitable)?;
-        inn.add((0..n).map(|i| (tau[i] - g[i]).powi(2)).sum::<f64>().sqrt());
-        for i in 0..n {
-            tau[i] = tau[i].clamp(-limits[i], limits[i]);
-        }
+        inn.add(torque_beyond_gravity(model, &mut data, &q_hat, &tau)?);
+        arm.clamp(&mut tau);
         let cond = conditioning(&inner);
         if let Some((cm, cmd)) = cond
             && cmd >= cm
@@ -248,15 +234,12 @@ fn run_one(
                 tr.cond_md.push((t, c));
             }
         }
-        for _ in 0..SUBSTEPS {
-            let x_now = *forward_kinematics(model, &mut data, arm.q())
-                .map_err(ExperimentError::unsuitable)?;
-            let w = env.wrench(t, &x_now, &Vec3::zeros());
-            if arm.step(plant, &tau, &w, T / SUBSTEPS as f64).is_err() {
-                return Ok(Metrics::diverged());
-            }
-        }
-        if !arm.q().iter().all(|v| v.abs() < 100.0) {
+        let stable = arm.hold(&tau, |q| {
+            let x_now =
+                *forward_kinematics(model, &mut data, q).map_err(ExperimentError::unsuitable)?;
+            Ok(env.wrench(t, &x_now, &Vec3::zeros()))
+        })?;
+        if !stable {
             return Ok(Metrics::diverged());
         }
     }

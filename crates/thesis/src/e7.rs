@@ -4,32 +4,21 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::admittance::{AcLog, AcLogParams, AdmittanceInput, PoseTrajectory};
-use control::{Spd3, Spd6};
+use control::admittance::{AcLog, AdmittanceInput, PoseTrajectory};
 use dq::{DualQuat, Mat3, PureDualQuat, Quat, UnitDualQuat, Vec6};
 use plot::line_plot;
 use serde_json::{Value, json};
 
 use crate::ExperimentError;
 use crate::registry::Context;
-use crate::setup::{as_series, num, rot_z_half, write};
+use crate::setup::{as_series, isotropic_aclog, num, rot_z_half, write};
 
 /// E7 (5.5.1): ACLog with and without the unwinding switch (4.24), and the simulator's
 /// free-flying rigid body following its compliant pose (a perfect, velocity-actuated inner
 /// loop); the rotation the body travels.
 pub(crate) fn run(_ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> {
-    let (m, b) = (
-        Spd6::scaled_identity(1.5).map_err(ExperimentError::unsuitable)?,
-        Spd6::scaled_identity(300.0).map_err(ExperimentError::unsuitable)?,
-    );
-    let k = Spd3::scaled_identity(80.0).map_err(ExperimentError::unsuitable)?;
-    let params = |switch| AcLogParams {
-        inertia: m,
-        damping: b,
-        stiffness_rotation: k,
-        stiffness_translation: k,
-        unwinding_switch: switch,
-    };
+    // ACLog itself, not the closed set's AdmittanceController: its unwinding switch is always on
+    let params = |switch| isotropic_aclog(1.5, 300.0, 80.0, switch);
     let cases = [
         (
             "rotation, switched",
@@ -68,7 +57,7 @@ pub(crate) fn run(_ctx: &Context, dir: &Path) -> Result<Value, ExperimentError> 
     };
     let desired = PoseTrajectory::at_rest(UnitDualQuat::IDENTITY);
     for (name, x_cd0, switch) in cases {
-        let mut law = AcLog::new(params(switch));
+        let mut law = AcLog::new(params(switch)?);
         law.reset(x_cd0, Vec6::zeros());
         // the body starts at x_c(0) = x_d x_cd(0)^* (4.3) and follows x_c (a perfect inner
         // loop: the body twist of x_c, xi_b = 2 x_c^* dx_c, plus a small correction)

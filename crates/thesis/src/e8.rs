@@ -18,9 +18,8 @@ use core::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use control::Spd6;
 use control::admittance::{AdmittanceInput, AdmittanceKind, AdmittanceLaw, PoseTrajectory};
-use control::kinematic::{SecondOrderKinematic, SecondOrderParams};
+use control::kinematic::SecondOrderKinematic;
 use dq::unwinding::switched_log;
 use dq::{PureDualQuat, UnitDualQuat, Vec3, Vec6};
 use model::{ChainData, SerialChain};
@@ -29,8 +28,8 @@ use serde_json::{Value, json};
 use crate::ExperimentError;
 use crate::registry::Context;
 use crate::setup::{
-    Curves, INITIAL_CONFIGURATIONS, admittance_at, as_series, law_name, load_chain, median, num,
-    rot_z_half, thirty_runs, write,
+    Curves, INITIAL_CONFIGURATIONS, admittance_at, as_series, kinematic_params, law_name,
+    load_chain, median, num, rot_z_half, thirty_runs, write,
 };
 use plot::line_plot;
 
@@ -265,17 +264,8 @@ pub(crate) fn simulate(s: &Setup) -> Result<Trace, ExperimentError> {
     let n = chain.dof();
     let steps = (s.seconds / s.dt).round() as usize;
     let mut law = admittance_at(&s.impedance.law(s.law), s.x_cd0)?;
-    let mut inner = SecondOrderKinematic::new(
-        SecondOrderParams {
-            gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
-            gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
-            dissipation: 1.0,
-            unwinding_switch: true,
-            rank_tolerance: 1e-9,
-        },
-        chain,
-    )
-    .map_err(ExperimentError::unsuitable)?;
+    let mut inner = SecondOrderKinematic::new(kinematic_params()?, chain)
+        .map_err(ExperimentError::unsuitable)?;
     let mut arm = sim::PositionArm::new(chain, sim::PositionArmParams { lag: 0.0 }, s.q0)
         .map_err(ExperimentError::unsuitable)?;
     let mut data = ChainData::new(chain);
@@ -984,11 +974,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
     use super::*;
-
-    fn lwr() -> SerialChain {
-        let robots = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots");
-        load_chain(&robots, "lwr4plus.toml").unwrap()
-    }
+    use crate::setup::tests::lwr;
 
     #[test]
     fn desired_error_dynamics_solve_the_ode_from_rest() {

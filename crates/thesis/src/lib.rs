@@ -6,8 +6,9 @@
 //! - [`registry`]: the table of (id, run, verdict) that `cellctl experiment` selects from;
 //! - `e1` ... `e11`: one module per experiment (E5 and E6 share one, `e5_e6`: one closed loop on
 //!   one plant over the same 30 runs, E6 with other outer loops than E5);
-//! - `setup`: what the experiments share: the robot descriptions, the simulated plants, the 30
-//!   runs of the statistical studies, CSV and plot helpers.
+//! - `setup`: what the experiments share: the robot descriptions, the simulated plants, the
+//!   gains and laws several of them run, the 30 runs of the statistical studies, CSV and plot
+//!   helpers.
 //!
 //! The experiments use the set-up, the registry uses the experiments; no experiment uses
 //! another. The crate parses no command line and reads no clock: the caller passes the robots'

@@ -1,17 +1,24 @@
 //! The set-up the experiments share: the robot descriptions loaded from a folder, the
-//! simulated plants (the torque-actuated arm of 5.2 and of E4-E6), the 30 runs of the
-//! statistical studies, and the helpers that write CSV files and plots and read summaries.
+//! simulated plants (the torque-actuated arm of 5.2 and of E4-E6, the latter with its filtered
+//! measurement and torque limits), the gains and laws more than one experiment runs (5.2's
+//! joint-space gains and adaptive law, the studies' admittance laws as `control`'s closed set,
+//! 5.5's kinematic gains), the 30 runs of the statistical studies, and the helpers that write
+//! CSV files and plots and read summaries.
 
 use core::f64::consts::{FRAC_PI_2, PI};
 
 use std::path::{Path, PathBuf};
 
-use control::Spd6;
 use control::admittance::{
-    AdmittanceController, AdmittanceInput, AdmittanceKind, AdmittanceLaw, PoseTrajectory,
+    AcLogParams, AdmittanceController, AdmittanceInput, AdmittanceKind, AdmittanceLaw,
+    PoseTrajectory,
 };
-use control::kinematic::{FirstOrderKinematic, FirstOrderParams};
+use control::dynamic::{Adaptive, AdaptiveKind, AdaptiveParams, JointGains, JointReference};
+use control::filter::JointFilter;
+use control::kinematic::{FirstOrderKinematic, FirstOrderParams, SecondOrderParams};
+use control::{Spd3, Spd6};
 use dq::{PureDualQuat, Quat, UnitDualQuat, UnitQuat};
+use model::dynamics::gravity;
 use model::kinematics::forward_kinematics;
 use model::{BimanualMobile, ChainData, DescriptionSource, MotorInertia, Robot, SerialChain};
 use nalgebra::DMatrix;
@@ -103,6 +110,27 @@ pub(crate) fn rot_z_half(half: f64) -> UnitDualQuat {
     )))
 }
 
+/// The torque-actuated `chain` at rest at `q0`, integrated by semi-implicit Euler (5.1), with its
+/// reflected motor inertias `Mm` in its dynamics or not and the viscous friction `friction`
+/// (N m s/rad, per joint).
+pub(crate) fn torque_arm(
+    chain: &SerialChain,
+    motor_inertia: MotorInertia,
+    friction: Vec<f64>,
+    q0: &[f64],
+) -> Result<TorqueArm, ExperimentError> {
+    TorqueArm::new(
+        chain,
+        TorqueArmParams {
+            motor_inertia,
+            friction,
+            integrator: Integrator::SemiImplicitEuler,
+        },
+        q0,
+    )
+    .map_err(ExperimentError::unsuitable)
+}
+
 /// Runs the torque-actuated `plant` (no friction, semi-implicit Euler (5.1)) from rest at `q0`
 /// for `steps` of `dt` under `control(q, qd) -> tau` (`None` refuses), calling `each(k, q)` after
 /// every step. Returns whether it stayed stable (no refusal, no divergence, |q| < 100 rad).
@@ -114,16 +142,7 @@ pub(crate) fn run_plant(
     mut control: impl FnMut(&[f64], &[f64]) -> Option<Vec<f64>>,
     mut each: impl FnMut(usize, &[f64]),
 ) -> Result<bool, ExperimentError> {
-    let mut arm = TorqueArm::new(
-        plant,
-        TorqueArmParams {
-            motor_inertia: MotorInertia::Include,
-            friction: vec![0.0; plant.dof()],
-            integrator: Integrator::SemiImplicitEuler,
-        },
-        q0,
-    )
-    .map_err(ExperimentError::unsuitable)?;
+    let mut arm = torque_arm(plant, MotorInertia::Include, vec![0.0; plant.dof()], q0)?;
     for k in 0..steps {
         let Some(tau) = control(arm.q(), arm.qd()) else {
             return Ok(false);
@@ -143,6 +162,45 @@ pub(crate) const JOINT_START: [f64; 7] = [0.0, PI / 6.0, 0.0, -5.0 * PI / 9.0, 0
 /// ... and is sent to `q_d`.
 pub(crate) const JOINT_GOAL: [f64; 7] = [0.0, PI / 2.0, -PI / 2.0, -5.0 * PI / 9.0, 0.0, 0.0, 0.0];
 
+/// The initial estimates `a(0)` of the adaptive laws (kg m^2): the thesis's of 5.2.3 (E3's
+/// ACM), which E4's ACD and E5-E6's TAC start from too.
+pub(crate) const INITIAL_ESTIMATES: [f64; 7] = [0.1, 0.05, 0.04, 0.03, 0.02, 0.02, 0.02];
+
+/// The gains of 5.2 (E2, E3), on the seven joints: `K_P = 9`, `K_D = 6`, `K_I = 0`.
+pub(crate) fn joint_gains() -> JointGains {
+    JointGains::uniform(7, 9.0, 6.0, 0.0, 1.0)
+}
+
+/// The reference of 5.2: [`JOINT_GOAL`] at rest.
+pub(crate) fn joint_goal_reference() -> JointReference<'static> {
+    JointReference {
+        q: &JOINT_GOAL,
+        qd: &[0.0; 7],
+        qdd: &[0.0; 7],
+    }
+}
+
+/// The adaptive law `kind` of 5.2 (E2: AC and ACM, E3: ACM) for `model`, with the gains of
+/// [`joint_gains`], `alpha = 1.5`, the adaptation rate `L = 0.15` on every joint and the initial
+/// estimates `initial`.
+pub(crate) fn joint_adaptive(
+    model: &SerialChain,
+    initial: Vec<f64>,
+    kind: AdaptiveKind,
+) -> Result<Adaptive, ExperimentError> {
+    Adaptive::new(
+        AdaptiveParams {
+            gains: joint_gains(),
+            alpha: 1.5,
+            rates: vec![0.15; 7],
+            initial,
+            kind,
+        },
+        model,
+    )
+    .map_err(ExperimentError::unsuitable)
+}
+
 /// The plant of 5.2: `chain` with its reflected motor inertias `Mm` (3.53) times `scale`.
 pub(crate) fn with_motor_inertia_scaled(
     chain: &SerialChain,
@@ -161,24 +219,145 @@ pub(crate) fn with_motor_inertia_scaled(
 /// 5 turning at 7 rad/s after 40 s of TPID), which does not happen on a real arm.
 pub(crate) const PLANT_FRICTION: [f64; 7] = [0.5, 0.5, 0.3, 0.3, 0.2, 0.1, 0.1];
 
-/// The simulated arm of E4-E6 at rest at `q0`: `plant` with its motor inertias and
-/// [`PLANT_FRICTION`], semi-implicit Euler (5.1); and its joints' torque limits, at which the
-/// commands are clamped.
-pub(crate) fn plant_arm(
-    plant: &SerialChain,
-    q0: &[f64],
-) -> Result<(TorqueArm, Vec<f64>), ExperimentError> {
-    let arm = TorqueArm::new(
-        plant,
-        TorqueArmParams {
-            motor_inertia: MotorInertia::Include,
-            friction: PLANT_FRICTION.to_vec(),
-            integrator: Integrator::SemiImplicitEuler,
-        },
-        q0,
-    )
-    .map_err(ExperimentError::unsuitable)?;
-    Ok((arm, plant.active_limits().map(|l| l.torque).collect()))
+/// The simulated arm of E4-E6 as their torque controllers drive it (5.3, 5.4): `plant` with its
+/// motor inertias and [`PLANT_FRICTION`], which the controllers' models do not have,
+/// integrated by semi-implicit Euler (5.1); the controllers see its angles through the joint
+/// filter of 5.3 (`alpha_filter = 0.3`, velocities by backward difference), one control period
+/// at a time, and their torques are clamped at the joints' limits and held over the period's
+/// plant steps (a zero-order hold).
+pub(crate) struct FilteredTorquePlant<'a> {
+    plant: &'a SerialChain,
+    arm: TorqueArm,
+    limits: Vec<f64>,
+    filter: JointFilter,
+    period: f64,
+    substeps: usize,
+}
+
+impl<'a> FilteredTorquePlant<'a> {
+    /// `plant` at rest at `q0`, controlled every `period` (s) and integrated `substeps` times
+    /// per period.
+    pub(crate) fn new(
+        plant: &'a SerialChain,
+        q0: &[f64],
+        period: f64,
+        substeps: usize,
+    ) -> Result<Self, ExperimentError> {
+        Ok(FilteredTorquePlant {
+            plant,
+            arm: torque_arm(plant, MotorInertia::Include, PLANT_FRICTION.to_vec(), q0)?,
+            limits: plant.active_limits().map(|l| l.torque).collect(),
+            filter: JointFilter::new(plant.dof(), 0.3).map_err(ExperimentError::unsuitable)?,
+            period,
+            substeps,
+        })
+    }
+
+    /// The measured joint angles (rad).
+    pub(crate) fn q(&self) -> &[f64] {
+        self.arm.q()
+    }
+
+    /// The filtered measurement `(q_hat, qd_hat)` of this period: the filter advanced by one
+    /// period on the measured angles.
+    pub(crate) fn filtered(&mut self) -> (Vec<f64>, Vec<f64>) {
+        let (q_hat, qd_hat) = self.filter.update(self.arm.q(), self.period);
+        (q_hat.to_vec(), qd_hat.to_vec())
+    }
+
+    /// Clamps the commanded torques `tau` at the joints' torque limits; whether any was.
+    pub(crate) fn clamp(&self, tau: &mut [f64]) -> bool {
+        let mut clamped = false;
+        for (t, &limit) in tau.iter_mut().zip(&self.limits) {
+            if t.abs() > limit {
+                *t = t.clamp(-limit, limit);
+                clamped = true;
+            }
+        }
+        clamped
+    }
+
+    /// Holds `tau` over one period: the plant steps, each under the external wrench that
+    /// `wrench` gives at the angles the plant has then. Whether the arm stayed stable (no step
+    /// refused, every angle below 100 rad).
+    pub(crate) fn hold(
+        &mut self,
+        tau: &[f64],
+        mut wrench: impl FnMut(&[f64]) -> Result<PureDualQuat, ExperimentError>,
+    ) -> Result<bool, ExperimentError> {
+        let dt = self.period / self.substeps as f64;
+        for _ in 0..self.substeps {
+            let w = wrench(self.arm.q())?;
+            if self.arm.step(self.plant, tau, &w, dt).is_err() {
+                return Ok(false);
+            }
+        }
+        Ok(self.arm.q().iter().all(|x| x.abs() < 100.0))
+    }
+}
+
+/// The inner-loop control signal `|u|`, `u = tau - g(q_hat)`: the torque beyond the gravity
+/// compensation at the filtered angles (5.3.3, 5.4.3.3).
+pub(crate) fn torque_beyond_gravity(
+    model: &SerialChain,
+    data: &mut ChainData,
+    q_hat: &[f64],
+    tau: &[f64],
+) -> Result<f64, ExperimentError> {
+    let g = gravity(model, data, q_hat).map_err(ExperimentError::unsuitable)?;
+    Ok(tau
+        .iter()
+        .zip(g.iter())
+        .map(|(t, g)| (t - g).powi(2))
+        .sum::<f64>()
+        .sqrt())
+}
+
+/// ACD's conditioning after its last step, `(cond M, cond(M + D))` (Theorem 4.3: `cond(M + D) <
+/// cond(M)`); `D` shares the eigenvectors of `M`, so the eigenvalues of `M + D` are `sigma_k +
+/// a_k`.
+pub(crate) fn acd_conditioning(c: &Adaptive) -> (f64, f64) {
+    let s = c.mass_matrix_singular_values();
+    let a = c.estimates();
+    let n = a.len();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for j in 0..n {
+        lo = lo.min(s[j] + a[j]);
+        hi = hi.max(s[j] + a[j]);
+    }
+    (s[0] / s[n - 1], hi / lo)
+}
+
+/// The second-order kinematic controller's gains of 5.5 (E8, E10, E11): `K_P = 25 I`,
+/// `K_D = 10 I`, `k_dis = 1`, with the unwinding switch (Remark 4.7).
+pub(crate) fn kinematic_params() -> Result<SecondOrderParams, ExperimentError> {
+    Ok(SecondOrderParams {
+        gain_p: Spd6::scaled_identity(25.0).map_err(ExperimentError::unsuitable)?,
+        gain_d: Spd6::scaled_identity(10.0).map_err(ExperimentError::unsuitable)?,
+        dissipation: 1.0,
+        unwinding_switch: true,
+        rank_tolerance: 1e-9,
+    })
+}
+
+/// ACLog's parameters with isotropic gains, `M_d = inertia I`, `B_d = damping I`, `K_p = K_phi
+/// = stiffness I`, the unwinding switch on or off: for what the closed set
+/// ([`AdmittanceController`]) does not hold, ACLog with the switch off (E7) and the blocks of
+/// the whole-body law (E10).
+pub(crate) fn isotropic_aclog(
+    inertia: f64,
+    damping: f64,
+    stiffness: f64,
+    unwinding_switch: bool,
+) -> Result<AcLogParams, ExperimentError> {
+    let k = Spd3::scaled_identity(stiffness).map_err(ExperimentError::unsuitable)?;
+    Ok(AcLogParams {
+        inertia: Spd6::scaled_identity(inertia).map_err(ExperimentError::unsuitable)?,
+        damping: Spd6::scaled_identity(damping).map_err(ExperimentError::unsuitable)?,
+        stiffness_rotation: k,
+        stiffness_translation: k,
+        unwinding_switch,
+    })
 }
 
 /// The admittance law `kind` with the isotropic gains of the studies: `M_d = inertia I`,
@@ -451,13 +630,19 @@ pub(crate) fn median(v: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
     use super::*;
 
-    fn robots() -> PathBuf {
+    /// This repository's robot descriptions, `config/robots`.
+    pub(crate) fn robots() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/robots")
+    }
+
+    /// The LWR4+ of `config/robots`.
+    pub(crate) fn lwr() -> SerialChain {
+        load_chain(&robots(), "lwr4plus.toml").unwrap()
     }
 
     #[test]
