@@ -2,13 +2,14 @@
 //! (4.61) under the ACLogOnly admittance (4.2), and ACLogOnly against ACLog (4.20) with TAC
 //! inside, on the torque-controlled LWR4+.
 //!
-//! The plant is E4's (`setup::plant_arm`): the LWR4+ with the motor inertias `Mm` that no
-//! controller's model has, torques clamped at the joints' limits, the measured angles filtered
-//! by the low-pass of 5.3 with backward-difference velocities; here at T = 5 ms, the plant
-//! integrated at 1 ms under a zero-order hold. The joint-equivalent gains `K_Dq = 10`,
-//! `K_Pq = 25` (a double root, (5.5)), `K_Iq = 10` are mapped by (5.3) for TIDFL and TPID and
-//! by (5.4) for TAC; the integral of `vec8 x_e` is clamped to 1 (rotation) and 0.06
-//! (translation) per coefficient, as in 5.4.
+//! The plant is E4's (`setup::FilteredTorquePlant`): the LWR4+ with the motor inertias `Mm`
+//! that no controller's model has, torques clamped at the joints' limits, the measured angles
+//! filtered by the low-pass of 5.3 with backward-difference velocities; here at T = 5 ms, the
+//! plant integrated at 1 ms under a zero-order hold. The outer loop is `control`'s
+//! `AdmittanceController`, the inner one its `MotionController` built from `InnerLoop`: the
+//! joint-equivalent gains `K_Dq = 10`, `K_Pq = 25` (a double root, (5.5)), `K_Iq = 10` are
+//! mapped by (5.3) for TIDFL and TPID and by (5.4) for TAC; the integral of `vec8 x_e` is
+//! clamped to 1 (rotation) and 0.06 (translation) per coefficient, as in 5.4.
 //!
 //! The two experiments share this module because they are one study: the same closed loop
 //! (`run_one`: an admittance outside a task-space inner loop, on the same plant) over the same
