@@ -5,9 +5,10 @@
 //! A code ([`HoldReason::code`]) is 100 + process not started, 200 + process missing (the
 //! process's [`Process`] number), 300 + topic not finite, 400 + 10 kind + index a limit
 //! ([`LimitKind`]), 600 + topic stale, 700 + topic gap (the topic's [`Watched`] number), 800 an
-//! operator's hold; 0 is no cause.
+//! operator's hold, 900 + the servo's own hold reason (a [`ServoStatus`] `HOLD_*` value: the
+//! servo holds by itself while the supervisor says run); 0 is no cause.
 
-use crate::messages::Process;
+use crate::messages::{Process, ServoStatus};
 
 /// The topics whose freshness, finiteness and sequence the supervisor checks (the cause codes
 /// carry their index).
@@ -97,6 +98,61 @@ pub enum HoldReason {
     },
     /// An operator holds the cell.
     Operator,
+    /// The servo holds by itself while the supervisor says run (`servo/status`): the status
+    /// shows it, the supervisor does not react to it (a hold it ordered for it would latch).
+    Servo {
+        /// Why: a [`ServoStatus`] `HOLD_*` value.
+        hold: u32,
+        /// The robot link's state: a [`ServoStatus`] `LINK_*` value.
+        link_state: u32,
+        /// The link's quality (FRI's 0 UNACCEPTABLE .. 3 PERFECT).
+        link_quality: u32,
+    },
+}
+
+/// The words of the servo's own hold reason (`ServoStatus::hold`, the cause `900 + hold`);
+/// `None` for tracking or a reason this version does not know.
+#[must_use]
+pub fn servo_hold_words(hold: u32) -> Option<&'static str> {
+    Some(match hold {
+        ServoStatus::HOLD_NO_REFERENCE => "no reference yet",
+        ServoStatus::HOLD_STALE_REFERENCE => "the reference is older than its horizon",
+        ServoStatus::HOLD_INVALID_REFERENCE => "the reference is invalid",
+        ServoStatus::HOLD_SUPERVISOR => "no fresh run from the supervisor",
+        ServoStatus::HOLD_INNER_LOOP => "the inner loop refused the step",
+        ServoStatus::HOLD_LINK => "the robot does not take commands",
+        ServoStatus::HOLD_NO_MEASUREMENT => "no measurement from the robot",
+        ServoStatus::HOLD_MEASUREMENT_REFUSED => "the robot's measurement was refused",
+        ServoStatus::HOLD_STARTING => "no measurement from the robot yet",
+        _ => return None,
+    })
+}
+
+/// The name of an FRI connection quality (`ServoStatus::link_quality`).
+#[must_use]
+pub fn link_quality_name(quality: u32) -> &'static str {
+    match quality {
+        0 => "UNACCEPTABLE",
+        1 => "BAD",
+        2 => "OK",
+        3 => "PERFECT",
+        _ => "unknown",
+    }
+}
+
+/// Why a link that does not take commands does not, from its state and quality: monitor mode,
+/// command mode with the quality below OK, or (command mode at quality OK or better) the drives
+/// off.
+fn link_words(link_state: u32, link_quality: u32) -> String {
+    let q = link_quality_name(link_quality);
+    match link_state {
+        ServoStatus::LINK_MONITOR => format!("monitor mode, quality {q}"),
+        ServoStatus::LINK_NOT_READY if link_quality < 2 => format!("command mode, quality {q}"),
+        ServoStatus::LINK_NOT_READY => format!("drives off, quality {q}"),
+        ServoStatus::LINK_SILENT => "link silent".to_string(),
+        ServoStatus::LINK_COMMANDING => format!("commanding, quality {q}"),
+        s => format!("link state {s}, quality {q}"),
+    }
 }
 
 /// What a [`HoldReason::Limit`] limits.
@@ -183,7 +239,8 @@ impl LimitKind {
 impl HoldReason {
     /// A stable code (the status message's `cause`): 100 + process not started, 200 + process
     /// missing, 300 + topic not finite, 400 + 10 kind + index a limit, 600 + topic stale, 700 +
-    /// topic gap, 800 an operator's hold.
+    /// topic gap, 800 an operator's hold, 900 + the servo's own hold reason (999 for one beyond
+    /// 99).
     #[must_use]
     pub fn code(self) -> u32 {
         match self {
@@ -194,6 +251,7 @@ impl HoldReason {
             HoldReason::Stale { topic, .. } => 600 + topic,
             HoldReason::SequenceGap { topic, .. } => 700 + topic,
             HoldReason::Operator => 800,
+            HoldReason::Servo { hold, .. } => 900 + hold.min(99),
         }
     }
 
@@ -252,6 +310,30 @@ impl HoldReason {
                 format!("{missing} sample(s) of the {} missing", topic_name(topic))
             }
             HoldReason::Operator => "an operator holds the cell".to_string(),
+            HoldReason::Servo {
+                hold,
+                link_state,
+                link_quality,
+            } => match servo_hold_words(hold) {
+                // the status's text is 96 bytes: "holding: " and these fit
+                Some(words) => {
+                    let detail = match hold {
+                        ServoStatus::HOLD_INVALID_REFERENCE => {
+                            " (start-up tare, stale wrench or not finite)".to_string()
+                        }
+                        ServoStatus::HOLD_LINK => {
+                            format!(" ({})", link_words(link_state, link_quality))
+                        }
+                        ServoStatus::HOLD_MEASUREMENT_REFUSED => {
+                            " (not finite or the wrong size)".to_string()
+                        }
+                        ServoStatus::HOLD_STARTING => " (starting)".to_string(),
+                        _ => String::new(),
+                    };
+                    format!("the servo holds: {words}{detail}")
+                }
+                None => format!("the servo holds (reason {hold})"),
+            },
         }
     }
 }
@@ -295,6 +377,10 @@ pub fn cause_text(code: u32) -> String {
         600..=699 => format!("stale: the {} is past its deadline", topic_name(code - 600)),
         700..=799 => format!("samples of the {} missing", topic_name(code - 700)),
         800 => "an operator holds the cell".into(),
+        900..=999 => servo_hold_words(code - 900).map_or_else(
+            || format!("cause {code} (unknown to this version)"),
+            |w| format!("the servo holds: {w}"),
+        ),
         _ => format!("cause {code} (unknown to this version)"),
     }
 }
@@ -342,6 +428,13 @@ mod tests {
             }
         }
         assert!(LimitKind::from_u32(14).is_none());
+        for hold in 1..=9 {
+            reasons.push(HoldReason::Servo {
+                hold,
+                link_state: ServoStatus::LINK_MONITOR,
+                link_quality: 2,
+            });
+        }
         for r in reasons {
             let text = cause_text(r.code());
             assert!(!text.contains("unknown"), "{r:?}: {text}");
@@ -357,13 +450,60 @@ mod tests {
                 } => "workspace".to_string(),
                 HoldReason::Limit { what, .. } => what.name().to_string(),
                 HoldReason::Operator => "operator".to_string(),
+                HoldReason::Servo { hold, .. } => servo_hold_words(hold).unwrap().to_string(),
             };
             assert!(text.contains(&named), "{r:?}: {text} does not name {named}");
+            // the supervisor's sentence names it too, and fits the status after "holding: "
+            assert!(r.text().contains(&named), "{r:?}: {}", r.text());
+            assert!(
+                "holding: ".len() + r.text().len() <= crate::STATUS_TEXT_LEN,
+                "{r:?}: {} does not fit the status",
+                r.text()
+            );
         }
         assert_eq!(cause_text(0), "none");
         // a client is never a required process: its would-be codes read as numbers
         assert!(cause_text(104).contains("process 4"), "{}", cause_text(104));
         assert!(cause_text(999).contains("unknown"));
         assert!(cause_text(545).contains("unknown"));
+    }
+
+    #[test]
+    fn the_servos_own_holds_read_as_900_plus_its_reason_with_the_links_words() {
+        let servo = |hold, link_state, link_quality| HoldReason::Servo {
+            hold,
+            link_state,
+            link_quality,
+        };
+        // the codes: 900 + ServoStatus::HOLD_*
+        assert_eq!(servo(ServoStatus::HOLD_LINK, 0, 0).code(), 906);
+        assert_eq!(servo(ServoStatus::HOLD_INVALID_REFERENCE, 0, 0).code(), 903);
+        assert_eq!(servo(ServoStatus::HOLD_STARTING, 0, 0).code(), 909);
+        assert_eq!(servo(1000, 0, 0).code(), 999);
+        // the link's state and quality in the sentence
+        let monitor = servo(ServoStatus::HOLD_LINK, ServoStatus::LINK_MONITOR, 2).text();
+        assert_eq!(
+            monitor,
+            "the servo holds: the robot does not take commands (monitor mode, quality OK)"
+        );
+        let bad = servo(ServoStatus::HOLD_LINK, ServoStatus::LINK_NOT_READY, 1).text();
+        assert!(bad.ends_with("(command mode, quality BAD)"), "{bad}");
+        let off = servo(ServoStatus::HOLD_LINK, ServoStatus::LINK_NOT_READY, 3).text();
+        assert!(off.ends_with("(drives off, quality PERFECT)"), "{off}");
+        let worst = servo(ServoStatus::HOLD_LINK, ServoStatus::LINK_NOT_READY, 0).text();
+        assert!(
+            "holding: ".len() + worst.len() <= crate::STATUS_TEXT_LEN,
+            "{worst}"
+        );
+        let tare = servo(ServoStatus::HOLD_INVALID_REFERENCE, 0, 3).text();
+        assert!(tare.contains("start-up tare"), "{tare}");
+        // no limit or value: the status's limit and value stay 0
+        assert_eq!(servo(ServoStatus::HOLD_LINK, 1, 2).limit_value(), None);
+        // tracking is no hold, and a reason this version does not know reads as a number
+        assert!(cause_text(900).contains("unknown"));
+        assert!(cause_text(910).contains("unknown"));
+        assert!(servo_hold_words(ServoStatus::TRACKING).is_none());
+        assert_eq!(servo(42, 0, 0).text(), "the servo holds (reason 42)");
+        assert_eq!(link_quality_name(3), "PERFECT");
     }
 }

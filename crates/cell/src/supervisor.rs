@@ -70,6 +70,9 @@ impl ReactionOf for Reactions {
             HoldReason::Stale { .. } => self.stale,
             HoldReason::SequenceGap { .. } => self.sequence_gap,
             HoldReason::Operator => Reaction::Hold,
+            // never a breach ([`SupervisorCore::breach`] ignores it): the servo's own hold is
+            // shown in the status, not reacted to
+            HoldReason::Servo { .. } => Reaction::Warn,
             HoldReason::Limit { what, .. } => match what {
                 LimitKind::JointPosition => self.joint_position,
                 LimitKind::JointSpeed => self.joint_speed,
@@ -166,8 +169,13 @@ impl SupervisorCore {
         self
     }
 
-    /// Records a breach seen this cycle: the worst reaction wins, the first among equals.
+    /// Records a breach seen this cycle: the worst reaction wins, the first among equals. The
+    /// servo's own hold ([`HoldReason::Servo`]) is no breach and is ignored: the supervisor
+    /// never holds the servo because the servo holds ([`status`]).
     pub fn breach(&mut self, reason: HoldReason) {
+        if matches!(reason, HoldReason::Servo { .. }) {
+            return;
+        }
         let r = self.reactions.of(&reason);
         // an operator's hold, while it lasts, is what the operator sees among equal holds
         if self
@@ -428,8 +436,10 @@ impl SupervisorCore {
 }
 
 mod observe;
+pub mod status;
 
 pub use observe::{Observer, SequenceGaps, rotation_angle};
+pub use status::{SERVO_WORD_GRACE_S, ServoWatch, status_of, status_text};
 
 #[cfg(test)]
 mod tests {
@@ -754,6 +764,17 @@ mod tests {
         // 0.15 J within a window: a breach
         s.check_energy(10.2, 0.15, 4);
         assert!(matches!(s.verdict(10.2), Verdict::Stop(_)));
+    }
+
+    #[test]
+    fn the_servos_own_hold_is_no_breach() {
+        let mut s = running();
+        s.breach(HoldReason::Servo {
+            hold: bus::ServoStatus::HOLD_LINK,
+            link_state: bus::ServoStatus::LINK_MONITOR,
+            link_quality: 3,
+        });
+        assert_eq!(s.verdict(0.05), Verdict::Run);
     }
 
     #[test]

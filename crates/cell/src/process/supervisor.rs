@@ -1,19 +1,24 @@
 //! The supervisor process: the safety policy of [`crate::supervisor`] over the cell's topics
 //! (`docs/safety.md`): each cycle what every watched topic said goes to the core, and its verdict
-//! goes out as the servo's command and the cell's status.
+//! goes out as the servo's command and the cell's status. The status also says when the servo
+//! holds by itself while the verdict runs (`servo/status`, [`crate::supervisor::status`]); the
+//! command does not change for it.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
     AdmittanceEnergy, Cell, CellStatus, CompliantReference, CycleStats, FtSample, Heartbeat,
-    OperatorCommand, Process, RobotState, SupervisorCommand, WrenchState,
+    OperatorCommand, Process, RobotState, ServoStatus, SupervisorCommand, WrenchState,
 };
 use dq::UnitDualQuat;
 
 use super::ProcessError;
 use crate::plan::Plan;
 use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop};
-use crate::supervisor::{HoldReason, Observer, SupervisorCore, Verdict, Watched};
+use crate::supervisor::{
+    HoldReason, Observer, SERVO_WORD_GRACE_S, ServoWatch, SupervisorCore, Verdict, Watched,
+    status_of, status_text,
+};
 
 /// The supervisor process of `plan`, until `stop`.
 pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
@@ -31,6 +36,7 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let mut raw = cell.subscriber::<FtSample>().on_bus(p)?;
     let mut energies = cell.subscriber::<AdmittanceEnergy>().on_bus(p)?;
     let mut operator = cell.subscriber::<OperatorCommand>().on_bus(p)?;
+    let mut servo_status = cell.subscriber::<ServoStatus>().on_bus(p)?;
     let mut commands = cell.publisher::<SupervisorCommand>().on_bus(p)?;
     let mut status = cell.publisher::<CellStatus>().on_bus(p)?;
     let mut beat = Beat::new(&cell, p)?;
@@ -39,6 +45,10 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let origin = std::time::Instant::now();
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     let mut observe = Observer::new(sp.servo_period_s);
+    // the servo's own hold, once it has had two of this loop's cycles and a margin to take a
+    // new word
+    let period_s = sp.period_ns as f64 * 1e-9;
+    let mut servo_watch = ServoWatch::new(SERVO_WORD_GRACE_S + 2.0 * period_s, topic_deadline);
     let mut last_text = String::new();
     // the newest timestamp of each watched topic, once it has spoken
     let mut seen_ns: [Option<u64>; 5] = [None; 5];
@@ -157,6 +167,11 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             }
         }
         let verdict = core.verdict(t);
+        // the servo's own word: shown in the status, never in the command
+        if let Ok(Some(s)) = servo_status.latest() {
+            servo_watch.servo(&s);
+        }
+        let servo_hold = servo_watch.hold(&verdict, now_ns);
         let mut cmd = SupervisorCommand {
             command: match verdict {
                 Verdict::Run | Verdict::Warn(_) => SupervisorCommand::RUN,
@@ -166,32 +181,26 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             ..SupervisorCommand::default()
         };
         let _ = commands.publish_stamped(&mut cmd, true);
+        let (state, cause) = status_of(&verdict, servo_hold);
         let mut st = CellStatus {
-            state: match verdict {
-                Verdict::Run | Verdict::Warn(_) => CellStatus::RUNNING,
-                Verdict::Hold(_) => CellStatus::HOLDING,
-                Verdict::Stop(_) => CellStatus::STOPPED,
-            },
-            cause: verdict.cause().map_or(0, HoldReason::code),
+            state,
+            cause: cause.map_or(0, HoldReason::code),
             alive: core.alive_mask(t),
             ..CellStatus::default()
         };
-        if let Some((limit, value)) = verdict.cause().and_then(HoldReason::limit_value) {
+        if let Some((limit, value)) = cause.and_then(HoldReason::limit_value) {
             st.limit = limit;
             st.value = value;
         }
-        let text = match verdict {
-            Verdict::Run => "running".to_string(),
-            Verdict::Warn(r) => format!("running; warning: {}", r.text()),
-            Verdict::Hold(r) => holding_text(r),
-            Verdict::Stop(r) => format!("stopped until reset: {}", r.text()),
-        };
+        let text = status_text(&verdict, servo_hold);
         st.set_text(&text);
         if text != last_text {
-            match verdict {
-                Verdict::Run => tracing::info!("supervisor: {text}"),
-                Verdict::Warn(_) | Verdict::Hold(_) => tracing::warn!("supervisor: {text}"),
-                Verdict::Stop(_) => tracing::error!("supervisor: {text}"),
+            match (verdict, servo_hold) {
+                (Verdict::Run, None) => tracing::info!("supervisor: {text}"),
+                (Verdict::Run, Some(_)) | (Verdict::Warn(_) | Verdict::Hold(_), _) => {
+                    tracing::warn!("supervisor: {text}");
+                }
+                (Verdict::Stop(_), _) => tracing::error!("supervisor: {text}"),
             }
             last_text = text;
         }
@@ -211,8 +220,4 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let _ = commands.publish_stamped(&mut cmd, true);
     beat.send(Heartbeat::STOPPING, CycleStats::default(), true);
     Ok(())
-}
-
-fn holding_text(r: HoldReason) -> String {
-    format!("holding: {}", r.text())
 }
