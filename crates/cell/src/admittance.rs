@@ -7,6 +7,24 @@
 //! `wrench_timeout` marks the reference invalid (the servo then holds): a compliant arm must not
 //! act on a wrench it no longer measures.
 //!
+//! While the servo holds ([`AdmittanceCore::set_servo_holding`], for any cause), the arm stands
+//! and x_c must not run away from it (wind-up: under a push the law would go on deflecting x_c,
+//! and the arm would lurch after it when commanding resumes). So, while held:
+//!
+//! - x_c is kept at the arm: whenever it would be more than [`REANCHOR_DISTANCE_M`] or
+//!   [`REANCHOR_ANGLE_RAD`] from the measured pose, it is re-anchored there (the bumpless start's
+//!   reset: `x_c = x`, at rest, [`AdmittanceCore::restart`]), and the law goes on from there;
+//! - the goal's clock slows to a stop (over [`GOAL_RAMP_S`]) and starts again the same way once
+//!   the servo tracks: a goal move waits where the arm stopped instead of running ahead of it.
+//!
+//! Commanding then resumes with x_c within those bounds of the arm and at rest relative to the
+//! paused goal: no lurch. A re-anchor is a reset of the law: as at start it is not counted in
+//! the energy the law generated (`generated`: it changes the stored energy by where the arm
+//! stands, not by the law's own dynamics), so the supervisor's passivity monitor sees no
+//! generation across it; the steps between re-anchors are counted as ever. The gap between the
+//! bounds and the ramp is what keeps x_c smooth when a slow motion is held: x_c follows the goal
+//! as it slows, within the bounds of the stopped arm, and is not reset at all.
+//!
 //! The law is one of `control::admittance::AdmittanceController`, built from
 //! `[admittance.law]` ([`AdmittanceLaw`], re-exported from `control::admittance`).
 
@@ -55,6 +73,38 @@ impl std::error::Error for AdmittanceConfigError {
     }
 }
 
+/// While the servo holds, x_c is re-anchored at the measured pose once it is farther from it than
+/// this (m).
+pub const REANCHOR_DISTANCE_M: f64 = 5e-4;
+/// While the servo holds, x_c is re-anchored at the measured pose once it is turned from it by
+/// more than this (rad).
+pub const REANCHOR_ANGLE_RAD: f64 = 5e-3;
+/// How long the goal's clock takes to stop when the servo holds, and to reach its pace again
+/// when the servo tracks (s): x_d slows down and speeds up smoothly (its speed scaled by a
+/// linear ramp).
+pub const GOAL_RAMP_S: f64 = 0.1;
+
+/// The goal's sample with its clock running at `rate` (changing by `rate_dot` per s): the
+/// velocity scaled by `rate`, the acceleration by `rate^2` plus `rate_dot` times the velocity.
+fn paced(p: PoseTrajectory, rate: f64, rate_dot: f64) -> PoseTrajectory {
+    if rate == 1.0 && rate_dot == 0.0 {
+        return p;
+    }
+    PoseTrajectory {
+        x: p.x,
+        dx: p.dx * rate,
+        ddx: p.ddx * (rate * rate) + p.dx * rate_dot,
+    }
+}
+
+/// Whether `x_c` is farther from `x` than the re-anchoring bounds.
+fn away(x_c: &UnitDualQuat, x: &UnitDualQuat) -> bool {
+    let d = (x_c.translation() - x.translation()).norm();
+    let phi = (x_c.rotation().inverse() * x.rotation()).angle();
+    let angle = phi.min(2.0 * core::f64::consts::PI - phi).abs();
+    !(d <= REANCHOR_DISTANCE_M && angle <= REANCHOR_ANGLE_RAD)
+}
+
 /// The name [`AdmittanceCore::new`]'s error had when it was a `String` (the processes' error
 /// types name it so): now [`AdmittanceConfigError`].
 pub type LawError = AdmittanceConfigError;
@@ -101,6 +151,8 @@ pub struct AdmittanceOutput {
     /// The energy the law generated since the core started: the sum of `dE - port work` over
     /// its steps and gain changes (resets excluded) (J). Theorem 4.1: it does not rise.
     pub generated: f64,
+    /// Whether x_c was re-anchored at the measured pose this cycle (the servo holds).
+    pub reanchored: bool,
 }
 
 /// Why a cycle was refused (the state is left as it was).
@@ -145,6 +197,9 @@ pub struct AdmittanceCore {
     taring: bool,
     port_work: f64,
     generated: f64,
+    servo_holding: bool,
+    goal_rate: f64,
+    reanchors: u64,
 }
 
 impl AdmittanceCore {
@@ -176,7 +231,28 @@ impl AdmittanceCore {
             taring: false,
             port_work: 0.0,
             generated: 0.0,
+            servo_holding: false,
+            goal_rate: 1.0,
+            reanchors: 0,
         })
+    }
+
+    /// Whether the servo holds now (its robot state's mode, or its status): while it does, the
+    /// next cycles keep x_c at the arm and let the goal wait (the module's documentation).
+    pub fn set_servo_holding(&mut self, holding: bool) {
+        self.servo_holding = holding;
+    }
+
+    /// How many times x_c was re-anchored at the arm while the servo held.
+    #[must_use]
+    pub fn reanchors(&self) -> u64 {
+        self.reanchors
+    }
+
+    /// The goal's clock rate now: 1 at its pace, 0 stopped while the servo holds.
+    #[must_use]
+    pub fn goal_rate(&self) -> f64 {
+        self.goal_rate
     }
 
     /// Replaces the law's gains by `law`'s, keeping its state (displacement and velocity), so
@@ -263,10 +339,20 @@ impl AdmittanceCore {
                 self.law.reset_at_rest(UnitDualQuat::IDENTITY);
             }
         }
+        // the goal's clock: stopping while the servo holds, at its pace otherwise, ramped
+        let rate0 = self.goal_rate;
+        let ramp = dt / GOAL_RAMP_S;
+        let rate = if self.servo_holding {
+            (rate0 - ramp).max(0.0)
+        } else {
+            (rate0 + ramp).min(1.0)
+        };
+        self.goal_rate = rate;
+        let rate_dot = (rate - rate0) / dt;
         // bumpless start: x_c = x, x_d = x unless a goal is set
         let goal = match &mut self.goal {
             Some(g) => {
-                g.advance(dt);
+                g.advance(dt * 0.5 * (rate0 + rate));
                 g
             }
             None => {
@@ -281,7 +367,18 @@ impl AdmittanceCore {
             *goal = GoalTrajectory::hold(x);
             self.law.reset_at_rest(UnitDualQuat::IDENTITY);
         }
-        let desired = goal.sample();
+        let desired = paced(goal.sample(), rate, rate_dot);
+        // while the servo holds, x_c stays at the arm: re-anchored there (at rest, as at start)
+        // once it would leave the bounds; a reset, not counted in `generated`
+        let mut reanchored = false;
+        if self.servo_holding && !self.taring {
+            let x_c = desired.x * self.law.displacement().inverse();
+            if away(&x_c, &x) {
+                self.law.reset_at_rest(x.inverse() * desired.x);
+                self.reanchors += 1;
+                reanchored = true;
+            }
+        }
         let wrench = if fresh {
             self.wrench
         } else {
@@ -322,6 +419,7 @@ impl AdmittanceCore {
             port_power: work / dt,
             port_work: self.port_work,
             generated: self.generated,
+            reanchored,
         })
     }
 

@@ -2,13 +2,15 @@
 //! gain sets and operator commands, the raw wrench samples since the last cycle, the admittance
 //! core ([`crate::admittance`]), and the compliant reference, the wrench state and the energy
 //! account out. With `cell.sensor = "netft"` its sensor thread reads the Net F/T box
-//! ([`crate::link::sensor`]); the loop reads the `FtSample` topic either way.
+//! ([`crate::link::sensor`]); the loop reads the `FtSample` topic either way. While the servo
+//! holds (its state's mode, or its `servo/status`), the core keeps x_c at the arm and lets the
+//! goal wait ([`AdmittanceCore::set_servo_holding`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
     AdmittanceEnergy, AdmittanceGains, Cell, CompliantReference, CycleStats, FtSample, Goal,
-    Heartbeat, OperatorCommand, Process, RobotState, WrenchState,
+    Heartbeat, OperatorCommand, Process, RobotState, ServoStatus, WrenchState,
 };
 use dq::{DualQuat, UnitDualQuat};
 use wrench::{RawSample, WrenchPipeline};
@@ -116,6 +118,17 @@ impl StateFeed {
     }
 }
 
+/// Whether the servo holds at `state`: its mode (the mode before that cycle's step), or its
+/// status when that is newer than the state (published after a later step) and says it holds.
+fn servo_holds(state: &RobotState, status: Option<&ServoStatus>) -> bool {
+    state.mode == RobotState::HOLDING
+        || status.is_some_and(|s| {
+            s.header.is_valid()
+                && s.header.timestamp_ns >= state.header.timestamp_ns
+                && s.hold != ServoStatus::TRACKING
+        })
+}
+
 fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
     let ap = &plan.admittance;
     let chain = &plan.chain;
@@ -142,6 +155,9 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
     let mut goals = cell.subscriber::<Goal>().on_bus(p)?;
     let mut gains = cell.subscriber::<AdmittanceGains>().on_bus(p)?;
     let mut operator = cell.subscriber::<OperatorCommand>().on_bus(p)?;
+    let mut servo_status = cell.subscriber::<ServoStatus>().on_bus(p)?;
+    let mut servo_word: Option<ServoStatus> = None;
+    let mut held = false;
     let mut references = cell.publisher::<CompliantReference>().on_bus(p)?;
     let mut wrenches = cell.publisher::<WrenchState>().on_bus(p)?;
     let mut energies = cell.publisher::<AdmittanceEnergy>().on_bus(p)?;
@@ -259,6 +275,23 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
         if let Some(s) = samples.last() {
             last_seq = Some(s.sequence);
         }
+        // while the servo holds, x_c stays at the arm and the goal waits
+        if let Ok(Some(s)) = servo_status.latest() {
+            servo_word = Some(s);
+        }
+        let holds = servo_holds(&state, servo_word.as_ref());
+        if holds != held {
+            held = holds;
+            tracing::debug!(
+                "admittance: {}",
+                if held {
+                    "the servo holds: x_c kept at the arm, the goal waits"
+                } else {
+                    "the servo tracks: the goal goes on"
+                }
+            );
+        }
+        core.set_servo_holding(holds);
         let out = match core.step(
             &AdmittanceCycle {
                 q: &state.q[..n],
