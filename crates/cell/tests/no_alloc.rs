@@ -8,7 +8,7 @@ mod counting_alloc;
 
 use cell::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
 use cell::servo::{InnerLoop, ServoCore, ServoInput};
-use cell::supervisor::{Limits, Observer, Process, SupervisorCore, Watched};
+use cell::supervisor::{Limits, Observer, Process, ServoWatch, SupervisorCore, Watched};
 use control::admittance::PoseTrajectory;
 use counting_alloc::count;
 use dq::{UnitDualQuat, Vec3};
@@ -136,6 +136,8 @@ fn an_admittance_cycle_does_not_allocate_for_any_law() {
                     wrench: [push, 0.5, -1.0, 0.01, 0.0, 0.02],
                 };
             }
+            // the servo holds now and then: x_c re-anchored at the arm, the goal waiting
+            adm.set_servo_holding(k % 150 >= 100);
             let out = adm
                 .step(
                     &AdmittanceCycle {
@@ -176,10 +178,11 @@ fn a_supervisor_cycle_does_not_allocate_even_when_it_holds() {
     let mut core = SupervisorCore::new(&[(Process::Servo, 0.1), (Process::Admittance, 0.1)])
         .with_limits(limits);
     let mut observe = Observer::new(1e-3);
+    let mut servo_watch = ServoWatch::new(0.05, 0.1);
     let chain = common::lwr();
     let mut data = ChainData::new(&chain);
     let x = *forward_kinematics(&chain, &mut data, &Q0).unwrap();
-    let run = |k: u64, core: &mut SupervisorCore, observe: &mut Observer| {
+    let mut run = |k: u64, core: &mut SupervisorCore, observe: &mut Observer| {
         let t = k as f64 * 0.01;
         core.heartbeat(Process::Servo, t);
         if !k.is_multiple_of(3) {
@@ -213,6 +216,18 @@ fn a_supervisor_cycle_does_not_allocate_even_when_it_holds() {
         core.check_energy(t, -(t * 0.01), 1);
         core.check_fresh(Watched::State, 0.001, 0.1);
         let v = core.verdict(t);
+        // the servo's own word: holding by itself now and then
+        let t_ns = k * 10_000_000;
+        servo_watch.servo(&bus::ServoStatus {
+            header: bus::Header::new(k, t_ns, true),
+            hold: if k % 7 == 0 {
+                bus::ServoStatus::HOLD_LINK
+            } else {
+                bus::ServoStatus::TRACKING
+            },
+            ..bus::ServoStatus::default()
+        });
+        let _ = servo_watch.hold(&v, t_ns);
         if k % 50 == 49 {
             core.reset();
         }
