@@ -592,18 +592,19 @@ impl AdmittanceGains {
 }
 
 message! {
-    /// Client tools and tests -> simulator: a fault of the simulated wrist sensor.
+    /// Client tools and tests -> simulator: a fault of the simulated wrist sensor (or of the
+    /// simulated robot: [`SimFault::DRIVES_OFF`]).
     pub struct SimFault : type_name "dqcell::SimFault/v1", version 1 {
         /// Sequence, timestamp, validity.
         pub header: Header,
         /// [`SimFault::NAN`], [`SimFault::INFINITE`], [`SimFault::SPIKE`],
-        /// [`SimFault::FREEZE`] or [`SimFault::BIAS_STEP`].
+        /// [`SimFault::FREEZE`], [`SimFault::BIAS_STEP`] or [`SimFault::DRIVES_OFF`].
         pub kind: u32,
         /// Zero.
         pub reserved: u32,
         /// The spike or the bias step, `[f; m]`, sensor frame, N and N m.
         pub value: [f64; 6],
-        /// How long (NaN, infinity, freeze), s.
+        /// How long (NaN, infinity, freeze, drives off), s.
         pub duration_s: f64,
     }
 }
@@ -619,6 +620,11 @@ impl SimFault {
     pub const FREEZE: u32 = 4;
     /// `value` added to every sample from now on.
     pub const BIAS_STEP: u32 = 5;
+    /// Not the sensor's: the simulated robot does not take commands for `duration_s` (its
+    /// drives off, the brakes on: the arm stands, the sensor goes on sampling). Over FRI the
+    /// simulated cabinet powers its drives off (it leaves command mode, and enters it again
+    /// when they are back on); over shared memory the simulator marks its measurements invalid.
+    pub const DRIVES_OFF: u32 = 6;
 }
 
 message! {

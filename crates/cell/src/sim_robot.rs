@@ -85,6 +85,7 @@ pub struct SimRobot {
     t: f64,
     sequence: u64,
     q: Vec<f64>,
+    zeros: Vec<f64>,
 }
 
 /// How many pushes may be active at once.
@@ -127,6 +128,7 @@ impl SimRobot {
             t: 0.0,
             sequence: 0,
             q: q0.to_vec(),
+            zeros: vec![0.0; q0.len()],
         })
     }
 
@@ -174,6 +176,29 @@ impl SimRobot {
                 .step(&self.chain, tau, &w, dt)
                 .map_err(SimRobotError::Arm)?,
         }
+        self.sample_after(dt)
+    }
+
+    /// One step of `dt` with the drives off and the brakes on: the arm does not move (it is at
+    /// rest where it is), the time goes on, and the sensor goes on sampling what pushes and the
+    /// environment put on it.
+    pub fn brake(&mut self, dt: f64) -> Result<SimRobotSample<'_>, SimRobotError> {
+        match &mut self.arm {
+            // commanded where it is: it stays, at rest
+            Arm::Position(a) => a.step(&self.q, dt).map_err(SimRobotError::Arm)?,
+            Arm::Torque(a) => {
+                if !(dt.is_finite() && dt > 0.0) {
+                    return Err(SimRobotError::Arm(sim::SimStepError::BadInput));
+                }
+                a.set_state(&self.q, &self.zeros)
+                    .map_err(SimRobotError::Arm)?;
+            }
+        }
+        self.sample_after(dt)
+    }
+
+    /// The time `dt` on, the arm's joints taken, and the sensor's reading at the new state.
+    fn sample_after(&mut self, dt: f64) -> Result<SimRobotSample<'_>, SimRobotError> {
         self.t += dt;
         self.q.copy_from_slice(match &self.arm {
             Arm::Position(a) => a.q(),

@@ -363,3 +363,54 @@ fn a_hold_in_a_slow_goal_move_lets_the_goal_wait_and_keeps_x_c_smooth() {
     assert!(off < 1e-9, "x_d ends {off} m from the target");
     assert!((h.adm.goal_rate() - 1.0).abs() < 1e-12);
 }
+
+/// The simulated robot with its drives off (`SimFault::DRIVES_OFF`): the brakes hold the arm,
+/// position- or torque-actuated, where it is; time goes on and the sensor samples on, a push
+/// included.
+#[test]
+fn the_simulated_robots_brakes_hold_the_arm_while_its_sensor_samples_on() {
+    let chain = lwr();
+    for torque in [false, true] {
+        let sensor = FtSensorParams {
+            sensor_in_flange: UnitDualQuat::IDENTITY,
+            tool_mass: 0.0,
+            tool_com: Vec3::zeros(),
+            bias: [0.0; 6],
+            noise_std: [0.0; 6],
+            resolution: [0.0; 6],
+            seed: 7,
+        };
+        let mut sim = SimRobot::new(&chain, &Q0, torque, 0.0, sensor, Environment::Free).unwrap();
+        sim.push(
+            PureDualQuat::new(Vec3::new(10.0, 0.0, 0.0), Vec3::zeros()),
+            1.0,
+        )
+        .unwrap();
+        let mut last = (0, [0.0; 6]);
+        for _ in 0..500 {
+            let s = sim.brake(DT).unwrap();
+            last = (s.sensor_sequence, s.wrench);
+        }
+        let moved = sim
+            .q()
+            .iter()
+            .zip(&Q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            moved == 0.0,
+            "torque {torque}: the braked arm moved {moved} rad"
+        );
+        assert!(
+            sim.qd().iter().all(|v| *v == 0.0),
+            "torque {torque}: at rest"
+        );
+        assert_eq!(last.0, 500, "the sensor sampled every step");
+        let f = last.1[..3].iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(
+            (f - 10.0).abs() < 1e-6,
+            "torque {torque}: the push felt: {f} N"
+        );
+        assert!((sim.time() - 0.5).abs() < 1e-9);
+    }
+}

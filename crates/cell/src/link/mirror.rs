@@ -13,6 +13,13 @@
 //!
 //! Each step the sensor's reading goes out through [`SensorOut`] (the `FtSample` topic or an RDT
 //! stream), with the faults a client asked for ([`SensorFaults`]).
+//!
+//! A client may also switch the robot's drives off for a while (`SimFault::DRIVES_OFF`): the
+//! arm does not take commands, its brakes hold it (it stands, time goes on, the sensor samples
+//! on: [`SimRobot::brake`]). The cabinet powers its drives off (it leaves command mode, and
+//! enters it again once they are on, the servo still asking); the shared-memory mirrors mark
+//! their measurements invalid, which their links read as "does not take commands" (in lockstep
+//! the mirror steps once the servo has answered with nothing, so that time goes on).
 
 use std::time::Duration;
 
@@ -121,6 +128,8 @@ pub struct CabinetMirror {
     answer_within: Duration,
     k: u64,
     last_state: Option<(fri::FriState, fri::Quality)>,
+    drives_off: bool,
+    cycle_s: f64,
 }
 
 impl CabinetMirror {
@@ -182,6 +191,8 @@ impl CabinetMirror {
             answer_within: Duration::from_secs_f64(0.5 * cycle_s),
             k: 0,
             last_state: None,
+            drives_off: false,
+            cycle_s,
         })
     }
 }
@@ -190,6 +201,13 @@ impl RobotMirror for CabinetMirror {
     fn cycle(&mut self, io: &mut SimIo) -> Result<(), MirrorError> {
         self.lp.wait();
         io.apply_pushes(&mut self.socket.sim_mut().arm_mut().robot);
+        // the drives as a client asked (the fault taken at the end of the last cycle)
+        let off = io.faults.drives_off(self.socket.sim().arm().robot.time());
+        if off != self.drives_off {
+            self.drives_off = off;
+            self.socket.sim_mut().set_drives(!off);
+            tracing::info!("sim: the drives {}", if off { "off" } else { "on" });
+        }
         match self.socket.cycle(bus::monotonic_ns()) {
             Ok((tick, sent)) => {
                 if sent {
@@ -203,6 +221,12 @@ impl RobotMirror for CabinetMirror {
                 }
             }
             Err(e) => tracing::warn!("sim: FRI: {e}"),
+        }
+        if self.drives_off {
+            // the cabinet does not drive the arm: the brakes hold it, the sensor samples on
+            if let Err(e) = self.socket.sim_mut().arm_mut().brake(self.cycle_s) {
+                tracing::warn!("sim: {e}");
+            }
         }
         self.k += 1;
         let arm = self.socket.sim().arm();
@@ -280,11 +304,21 @@ impl Arm {
         Ok(())
     }
 
-    /// Measurement `k` (answering command `answered`) and the sensor's reading out.
+    /// One step with the drives off: the brakes hold the arm where it is.
+    fn brake(&mut self) -> Result<(), MirrorError> {
+        let sample = self.robot.brake(self.dt).map_err(MirrorError::Step)?;
+        self.q.copy_from_slice(sample.q);
+        (self.wrench, self.seq) = (sample.wrench, sample.sensor_sequence);
+        Ok(())
+    }
+
+    /// Measurement `k` (answering command `answered`) and the sensor's reading out; marked
+    /// invalid while the drives are off (`faults`): the arm does not take commands.
     fn publish(&mut self, io: &mut SimIo, k: u64, answered: u64) -> Result<(), MirrorError> {
         let n = self.n;
+        let takes_commands = !io.faults.drives_off(self.robot.time());
         let mut m = JointMeasurement {
-            header: bus::Header::now(k, true),
+            header: bus::Header::now(k, takes_commands),
             n: n as u32,
             command_sequence: answered,
             ..JointMeasurement::default()
@@ -336,7 +370,11 @@ impl RobotMirror for PeriodicMirror {
         }
         io.apply_pushes(&mut self.arm.robot);
         io.faults.take(&mut io.fault_topic, self.arm.robot.time());
-        self.arm.step(self.last_cmd.as_ref())?;
+        if io.faults.drives_off(self.arm.robot.time()) {
+            self.arm.brake()?;
+        } else {
+            self.arm.step(self.last_cmd.as_ref())?;
+        }
         self.k += 1;
         let answered = self.last_cmd.map_or(0, |c| c.header.sequence);
         self.arm.publish(io, self.k, answered)?;
@@ -389,7 +427,10 @@ impl RobotMirror for LockstepMirror {
             let _ = self.ready.notify();
             return Ok(());
         }
-        let _ = self.command_event.wait(2 * LOCKSTEP_TIMEOUT);
+        let answered = self
+            .command_event
+            .wait(2 * LOCKSTEP_TIMEOUT)
+            .unwrap_or(false);
         let n = self.arm.n;
         let mut cmd = None;
         let _ = self.arm.commands.for_each(|c| {
@@ -397,6 +438,18 @@ impl RobotMirror for LockstepMirror {
                 cmd = Some(*c);
             }
         });
+        if answered && io.faults.drives_off(self.arm.robot.time()) {
+            // the drives are off: the servo answered measurement k with nothing (it does not
+            // command an arm that does not take commands); the brakes hold the arm, time goes
+            // on. The faults asked for meanwhile apply from the next step.
+            io.apply_pushes(&mut self.arm.robot);
+            self.arm.brake()?;
+            io.faults.take(&mut io.fault_topic, self.arm.robot.time());
+            self.k += 1;
+            self.arm.publish(io, self.k, self.k - 1)?;
+            let _ = self.ready.notify();
+            return Ok(());
+        }
         let Some(c) = cmd else {
             // not answered yet (or a peer restarted): say it again
             self.arm.publish(io, k, k.saturating_sub(1))?;
@@ -461,6 +514,17 @@ impl SimCabinetArm {
     }
 }
 
+impl SimCabinetArm {
+    /// One cabinet cycle of `dt` with the drives off: the brakes hold the arm, the sensor
+    /// samples on.
+    pub fn brake(&mut self, dt: f64) -> Result<(), SimRobotError> {
+        let s = self.robot.brake(dt)?;
+        self.wrench = s.wrench;
+        self.sensor_sequence = s.sensor_sequence;
+        Ok(())
+    }
+}
+
 impl CabinetArm for SimCabinetArm {
     fn sample(&self) -> JointSample {
         let mut s = JointSample::default();
@@ -510,7 +574,8 @@ impl netft::WrenchSource for LatestWrench {
     }
 }
 
-/// The simulated sensor's faults a client asked for (`SimFault`), applied to its readings.
+/// The simulated sensor's faults a client asked for (`SimFault`), applied to its readings, and
+/// the robot's drives switched off ([`SensorFaults::drives_off`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SensorFaults {
     nan_until: f64,
@@ -518,6 +583,7 @@ pub struct SensorFaults {
     freeze_until: f64,
     spike: Option<[f64; 6]>,
     bias: [f64; 6],
+    drives_off_until: f64,
 }
 
 impl SensorFaults {
@@ -534,6 +600,7 @@ impl SensorFaults {
                 SimFault::NAN => self.nan_until = t + d,
                 SimFault::INFINITE => self.inf_until = t + d,
                 SimFault::FREEZE => self.freeze_until = t + d,
+                SimFault::DRIVES_OFF => self.drives_off_until = t + d,
                 SimFault::SPIKE if finite => self.spike = Some(f.value),
                 SimFault::BIAS_STEP if finite => {
                     for (b, v) in self.bias.iter_mut().zip(f.value) {
@@ -546,6 +613,13 @@ impl SensorFaults {
                 ),
             }
         });
+    }
+
+    /// Whether the robot's drives are off at simulated time `t` (`SimFault::DRIVES_OFF`): the
+    /// arm does not take commands.
+    #[must_use]
+    pub fn drives_off(&self, t: f64) -> bool {
+        t < self.drives_off_until
     }
 
     /// The reading at `t` with the faults, or `None` while frozen (no new sample).

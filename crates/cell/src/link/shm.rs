@@ -10,7 +10,8 @@
 //!
 //! The simulator marks a measurement invalid (`header.valid = false`) when the arm does not take
 //! commands (drives off): the link hands it on with `may_command = false`, and the servo holds
-//! at rest where the arm is.
+//! at rest where the arm is. In lockstep the link then answers with nothing but still notifies
+//! `command`: the simulator steps its braked arm on, so that time goes on while it refuses.
 
 use std::time::Duration;
 
@@ -244,6 +245,10 @@ impl RobotLink for LockstepLink {
             let _ = self.commands.publish(c);
             let _ = self.command_ready.notify();
             self.last_command = Some(*c);
+        } else if !self.may_command {
+            // the arm does not take commands: answered with nothing, and the simulator told so
+            // (it steps on without a command)
+            let _ = self.command_ready.notify();
         }
         Ok(())
     }
