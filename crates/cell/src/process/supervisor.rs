@@ -108,6 +108,7 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
             core.not_finite(Watched::Reference as u32);
         } else if let Some(r) = newest_ref {
             seen_ns[1] = Some(r.header.timestamp_ns);
+            servo_watch.reference(r.header.is_valid());
             if r.header.is_valid() {
                 match (
                     UnitDualQuat::try_from_array(&r.x),

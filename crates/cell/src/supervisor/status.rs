@@ -6,12 +6,19 @@
 //! react to that (its command stays `run`: a hold it ordered because the servo holds would
 //! latch, the servo holding because the supervisor says hold); it only says so. The status is
 //! then `HOLDING` with the cause `900 + ServoStatus::hold` ([`HoldReason::Servo`]), so that it
-//! never says "running" while the servo holds. Two things are not reported from here:
+//! never says "running" while the servo holds. Two cases read otherwise:
 //!
-//! - a `servo/status` older than its deadline: the servo's heartbeat says whether the servo is
-//!   alive (cause 200), the status's age is not reported twice;
+//! - a `servo/status` older than its deadline is not reported: the servo's heartbeat says
+//!   whether the servo is alive (cause 200), the status's age is not reported twice;
 //! - the servo's hold for want of a supervisor `run` within [`ServoWatch::new`]'s grace of the
-//!   supervisor saying run again: the servo has not had the word yet (its next cycle takes it).
+//!   supervisor saying run again is the release under way (the servo has not had the word yet,
+//!   its next cycle takes it): the status goes on saying the hold it said (the supervisor's
+//!   cause that has just cleared), not "running", and not a fault of the servo's.
+//!
+//! The servo counts a reference marked invalid as one not fresh (`HOLD_STALE_REFERENCE`); the
+//! supervisor sees the reference itself ([`ServoWatch::reference`]) and, when the newest is
+//! marked invalid (the admittance's start-up tare, a stale wrench), says so (903), not "older
+//! than its horizon" (902).
 
 use bus::ServoStatus;
 
@@ -30,6 +37,8 @@ pub struct ServoWatch {
     deadline_ns: u64,
     newest: Option<ServoStatus>,
     run_since_ns: Option<u64>,
+    reference_valid: Option<bool>,
+    last_held: Option<HoldReason>,
 }
 
 impl ServoWatch {
@@ -43,7 +52,14 @@ impl ServoWatch {
             deadline_ns: ns(deadline_s),
             newest: None,
             run_since_ns: None,
+            reference_valid: None,
+            last_held: None,
         }
+    }
+
+    /// The newest compliant reference off the topic was marked `valid` (or not).
+    pub fn reference(&mut self, valid: bool) {
+        self.reference_valid = Some(valid);
     }
 
     /// A `servo/status` off the topic (the newest of the cycle).
@@ -53,13 +69,16 @@ impl ServoWatch {
         }
     }
 
-    /// The servo's own hold the status shows with `verdict` (the verdict of this cycle, at
-    /// `now_ns`): `None` when the verdict holds or stops (its own cause is shown), when the servo
-    /// tracks, when its status is older than the deadline (or none came), or when it holds for
-    /// want of a `run` the supervisor has been saying for less than the grace.
+    /// The hold the status shows with `verdict` (the verdict of this cycle, at `now_ns`) beyond
+    /// the verdict's own: `None` when the verdict holds or stops (its own cause is shown), when
+    /// the servo tracks, or when its status is older than the deadline (or none came); the
+    /// servo's own hold ([`HoldReason::Servo`]) otherwise; and while the servo holds for want of
+    /// a `run` the supervisor has been saying for less than the grace, the cause the supervisor
+    /// held with last (the release under way; the servo's own reason if there was none).
     pub fn hold(&mut self, verdict: &Verdict, now_ns: u64) -> Option<HoldReason> {
         if !verdict.runs() {
             self.run_since_ns = None;
+            self.last_held = verdict.cause();
             return None;
         }
         let run_since = *self.run_since_ns.get_or_insert(now_ns);
@@ -68,22 +87,31 @@ impl ServoWatch {
         if now_ns.saturating_sub(stamp) > self.deadline_ns || s.hold == ServoStatus::TRACKING {
             return None;
         }
-        if s.hold == ServoStatus::HOLD_SUPERVISOR && stamp < run_since.saturating_add(self.grace_ns)
-        {
-            return None;
-        }
-        Some(HoldReason::Servo {
-            hold: s.hold,
+        let servo = |hold| HoldReason::Servo {
+            hold,
             link_state: s.link_state,
             link_quality: s.link_quality,
-        })
+        };
+        if s.hold == ServoStatus::HOLD_SUPERVISOR && stamp < run_since.saturating_add(self.grace_ns)
+        {
+            return Some(self.last_held.unwrap_or(servo(s.hold)));
+        }
+        // a reference marked invalid is not fresh to the servo: the supervisor, which sees it,
+        // names it
+        let hold =
+            if s.hold == ServoStatus::HOLD_STALE_REFERENCE && self.reference_valid == Some(false) {
+                ServoStatus::HOLD_INVALID_REFERENCE
+            } else {
+                s.hold
+            };
+        Some(servo(hold))
     }
 }
 
-/// The status of `verdict` with the servo's own hold `servo` ([`ServoWatch::hold`]): its state
-/// (`CellStatus::*`) and its cause. The servo's hold turns a running verdict (`Run`, `Warn`)
-/// into `HOLDING` with the servo's cause; a hold or a stop of the supervisor's own keeps its
-/// cause.
+/// The status of `verdict` with the hold beyond it `servo` ([`ServoWatch::hold`]: the servo's
+/// own, or a release under way): its state (`CellStatus::*`) and its cause. That hold turns a
+/// running verdict (`Run`, `Warn`) into `HOLDING` with its cause; a hold or a stop of the
+/// supervisor's own keeps its cause.
 #[must_use]
 pub fn status_of(verdict: &Verdict, servo: Option<HoldReason>) -> (u32, Option<HoldReason>) {
     use bus::CellStatus;
@@ -96,7 +124,7 @@ pub fn status_of(verdict: &Verdict, servo: Option<HoldReason>) -> (u32, Option<H
     }
 }
 
-/// The status's sentence for `verdict` with the servo's own hold `servo`.
+/// The status's sentence for `verdict` with the hold beyond it `servo` ([`status_of`]).
 #[must_use]
 pub fn status_text(verdict: &Verdict, servo: Option<HoldReason>) -> String {
     match (verdict, servo) {
@@ -191,16 +219,31 @@ mod tests {
     }
 
     #[test]
-    fn the_servos_wait_for_a_run_just_said_is_not_reported_within_the_grace() {
+    fn a_release_under_way_shows_the_hold_that_cleared_within_the_grace() {
         let mut watch = ServoWatch::new(0.05, 0.1);
         let hold = Verdict::Hold(HoldReason::Operator);
         assert_eq!(watch.hold(&hold, 1000 * MS), None);
         // the supervisor says run at 1010 ms; the servo's status (stamped before it had the
-        // word) says it holds for want of one
+        // word) says it holds for want of one: the status goes on holding, for the operator
         watch.servo(&servo_status(ServoStatus::HOLD_SUPERVISOR, 1009 * MS));
-        assert_eq!(watch.hold(&Verdict::Run, 1010 * MS), None);
+        let shown = watch.hold(&Verdict::Run, 1010 * MS);
+        assert_eq!(shown, Some(HoldReason::Operator));
+        assert_eq!(
+            status_text(&Verdict::Run, shown),
+            "holding: an operator holds the cell"
+        );
         watch.servo(&servo_status(ServoStatus::HOLD_SUPERVISOR, 1019 * MS));
-        assert_eq!(watch.hold(&Verdict::Run, 1020 * MS), None);
+        assert_eq!(
+            watch.hold(&Verdict::Run, 1020 * MS),
+            Some(HoldReason::Operator)
+        );
+        // the servo has the word: running
+        watch.servo(&servo_status(ServoStatus::TRACKING, 1021 * MS));
+        assert_eq!(watch.hold(&Verdict::Run, 1030 * MS), None);
+        // a supervisor starting into run, with no hold of its own before: the servo's reason
+        let mut fresh = ServoWatch::new(0.05, 0.1);
+        fresh.servo(&servo_status(ServoStatus::HOLD_SUPERVISOR, 999 * MS));
+        assert_eq!(fresh.hold(&Verdict::Run, 1000 * MS).unwrap().code(), 904);
         // still so 50 ms after the run: no run reaches the servo, the status says so
         watch.servo(&servo_status(ServoStatus::HOLD_SUPERVISOR, 1061 * MS));
         let servo = watch.hold(&Verdict::Run, 1062 * MS).unwrap();
@@ -211,6 +254,13 @@ mod tests {
         watch.servo(&servo_status(ServoStatus::HOLD_INVALID_REFERENCE, 999 * MS));
         let servo = watch.hold(&Verdict::Run, 1000 * MS).unwrap();
         assert_eq!(servo.code(), 903);
+        // the servo's "not fresh" is the reference's invalid mark when the supervisor sees one
+        // (the start-up tare), its age otherwise
+        watch.servo(&servo_status(ServoStatus::HOLD_STALE_REFERENCE, 1009 * MS));
+        watch.reference(false);
+        assert_eq!(watch.hold(&Verdict::Run, 1010 * MS).unwrap().code(), 903);
+        watch.reference(true);
+        assert_eq!(watch.hold(&Verdict::Run, 1010 * MS).unwrap().code(), 902);
         // a warning with the servo holding: holding, the servo's cause
         let warn = Verdict::Warn(HoldReason::Limit {
             what: crate::supervisor::LimitKind::RefusedSamples,
