@@ -128,6 +128,9 @@ mod tests {
         assert!(cause_text(302).contains("wrench"));
         assert!(cause_text(413).contains("joint speed") && cause_text(413).ends_with('3'));
         assert!(cause_text(430).contains("force"));
+        // the servo's own holds
+        assert!(cause_text(906).contains("does not take commands"));
+        assert!(cause_text(903).contains("invalid"));
         assert!(cause_text(999).contains("unknown"));
     }
 }
