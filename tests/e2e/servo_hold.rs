@@ -7,10 +7,14 @@
 //!   "running"), and x_c stays at the standing arm (re-anchored: `|x - x_c|` measured);
 //! - once it takes commands again, the status runs again, `|x - x_c|` at the resume is under
 //!   1 mm, the first commands are within the servo's clamps, the passivity monitor saw no
-//!   generation, and the push goes on deflecting x_c to f / K.
+//!   generation, and the push goes on deflecting x_c to f / K;
+//! - over FRI, `cellctl status` during the refusal says so (holding, 906, its words) and
+//!   `cellctl stats` shows the servo's answer time and its link (`target/<profile>/cellctl`
+//!   built, as `cellctl_tools.rs` needs it).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
 use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::{
@@ -72,6 +76,25 @@ fn fri_config(name: &str, ports: [u16; 4]) -> PathBuf {
     let path = dir.join("cell.toml");
     std::fs::write(&path, text).unwrap();
     path
+}
+
+/// `target/<profile>/cellctl`, beside this test's own executable, started on `args` with its
+/// output piped.
+fn cellctl(args: &[&str]) -> Child {
+    let me = std::env::current_exe().unwrap();
+    let exe = me.parent().unwrap().parent().unwrap().join("cellctl");
+    assert!(
+        exe.is_file(),
+        "{} is not built: `cargo build -p cellctl`",
+        exe.display()
+    );
+    Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 /// Everything the cell publishes while the test watches, kept.
@@ -193,8 +216,9 @@ impl Record {
 }
 
 /// The run: tracking, a 10 N push for 5 s, the robot refusing commands from 1 s into it for
-/// 1 s, 2.5 s more; then every assertion, on what was recorded.
-fn push_while_refused(name: &str, config: &PathBuf) {
+/// 1 s, 2.5 s more; then every assertion, on what was recorded. With `tools`, `cellctl status`
+/// and `cellctl stats` are asked during the refusal.
+fn push_while_refused(name: &str, config: &PathBuf, tools: bool) {
     let _p = Processes::start(config, name);
     let mut r = Record::open(name);
     r.until("the cell tracking", Duration::from_secs(90), |r| {
@@ -224,6 +248,14 @@ fn push_while_refused(name: &str, config: &PathBuf) {
         r.state
             .iter()
             .any(|s| s.0 > k_fault && s.1 == RobotState::HOLDING)
+    });
+    // the operator's tools, asked while it refuses (they run beside the recording)
+    let asked = tools.then(|| {
+        std::thread::sleep(Duration::from_millis(50));
+        (
+            cellctl(&["status", "--json", "--cell", name]),
+            cellctl(&["stats", "--cell", name]),
+        )
     });
     r.until("the servo tracking again", Duration::from_secs(60), |r| {
         let held = r
@@ -307,6 +339,45 @@ fn push_while_refused(name: &str, config: &PathBuf) {
         "status running {:.0} ms after the servo's last link hold",
         (running_again.0 - t1) as f64 * 1e-6
     );
+
+    // what the operator's tools said while it refused
+    if let Some((status, stats)) = asked {
+        let status = status.wait_with_output().unwrap();
+        let stats = stats.wait_with_output().unwrap();
+        assert!(status.status.success(), "{status:?}");
+        assert!(stats.status.success(), "{stats:?}");
+        let v: serde_json::Value =
+            serde_json::from_str(String::from_utf8_lossy(&status.stdout).trim()).unwrap();
+        let stamp = v["header"]["timestamp_ns"].as_u64().unwrap();
+        eprintln!(
+            "cellctl status (at {:.0} ms into the refusal): {} {} ({}): {}",
+            stamp.saturating_sub(t0) as f64 * 1e-6,
+            v["state_name"],
+            v["cause"],
+            v["cause_text"],
+            v["text"]
+        );
+        if stamp > t0 + 20_000_000 && stamp < t1 {
+            assert_eq!(v["state_name"], "holding", "{v}");
+            assert_eq!(v["cause"], 906, "{v}");
+            assert!(
+                v["cause_text"]
+                    .as_str()
+                    .unwrap()
+                    .contains("the servo holds: the robot does not take commands"),
+                "{v}"
+            );
+        } else {
+            eprintln!("(cellctl status came outside the refusal on this machine: not checked)");
+        }
+        let stats = String::from_utf8_lossy(&stats.stdout).into_owned();
+        eprintln!("cellctl stats:\n{stats}");
+        assert!(
+            stats.contains("servo       (status   ) answer ")
+                && stats.contains("servo link  (status   ) "),
+            "{stats}"
+        );
+    }
 
     // |x - x_c|: each reference against the state of its cycle
     let poses: std::collections::HashMap<u64, [f64; 3]> =
@@ -464,12 +535,12 @@ fn push_while_refused(name: &str, config: &PathBuf) {
 fn over_fri_the_cabinet_refusing_commands_mid_push_holds_the_status_and_x_c_at_the_arm() {
     let name = format!("e2e-hold-fri-{}", std::process::id());
     let cfg = fri_config(&name, free_ports());
-    push_while_refused(&name, &cfg);
+    push_while_refused(&name, &cfg, true);
 }
 
 #[test]
 fn in_lockstep_the_simulator_refusing_commands_mid_push_holds_the_status_and_x_c_at_the_arm() {
     let name = unique("hold-lock");
     let cfg = e2e::config(&name);
-    push_while_refused(&name, &cfg);
+    push_while_refused(&name, &cfg, false);
 }
