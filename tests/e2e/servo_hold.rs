@@ -400,12 +400,7 @@ fn push_while_refused(name: &str, config: &PathBuf, tools: bool) {
     let held_worst = held.iter().copied().fold(0.0f64, f64::max);
     let held_mean = held.iter().sum::<f64>() / held.len().max(1) as f64;
     // at the resume: the reference the first tracking cycle followed, against the arm then
-    let last_ref = r
-        .reference
-        .iter()
-        .filter(|x| x.0 < k_resume)
-        .last()
-        .unwrap();
+    let last_ref = r.reference.iter().rfind(|x| x.0 < k_resume).unwrap();
     let x_resume = x_at(k_resume - 1)
         .or_else(|| x_at(k_resume))
         .expect("the state at the resume");
@@ -486,12 +481,7 @@ fn push_while_refused(name: &str, config: &PathBuf, tools: bool) {
     );
 
     // the passivity monitor's account: no rise across the hold
-    let g0 = r
-        .generated
-        .iter()
-        .filter(|g| g.0 <= t0)
-        .last()
-        .map_or(0.0, |g| g.1);
+    let g0 = r.generated.iter().rfind(|g| g.0 <= t0).map_or(0.0, |g| g.1);
     let rise = r
         .generated
         .iter()
@@ -508,8 +498,7 @@ fn push_while_refused(name: &str, config: &PathBuf, tools: bool) {
     let defl = |k: u64| {
         r.reference
             .iter()
-            .filter(|x| x.1 && x.0 <= k)
-            .last()
+            .rfind(|x| x.1 && x.0 <= k)
             .map(|x| x.2[0] - x.3[0])
             .unwrap()
     };

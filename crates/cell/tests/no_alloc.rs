@@ -220,7 +220,7 @@ fn a_supervisor_cycle_does_not_allocate_even_when_it_holds() {
         let t_ns = k * 10_000_000;
         servo_watch.servo(&bus::ServoStatus {
             header: bus::Header::new(k, t_ns, true),
-            hold: if k % 7 == 0 {
+            hold: if k.is_multiple_of(7) {
                 bus::ServoStatus::HOLD_LINK
             } else {
                 bus::ServoStatus::TRACKING
