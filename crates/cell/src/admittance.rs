@@ -11,19 +11,25 @@
 //! and x_c must not run away from it (wind-up: under a push the law would go on deflecting x_c,
 //! and the arm would lurch after it when commanding resumes). So, while held:
 //!
-//! - x_c is kept at the arm: whenever it would be more than [`REANCHOR_DISTANCE_M`] or
+//! - the law's port is closed: the measured wrench does not drive it (the arm stands, so the
+//!   wrench does no work on it; its readings still go out);
+//! - x_c is kept at the arm: once it would be more than [`REANCHOR_DISTANCE_M`] or
 //!   [`REANCHOR_ANGLE_RAD`] from the measured pose, it is re-anchored there (the bumpless start's
-//!   reset: `x_c = x`, at rest, [`AdmittanceCore::restart`]), and the law goes on from there;
+//!   reset: `x_c = x`, at rest, [`AdmittanceCore::restart`]), and every later cycle of the hold
+//!   ends re-anchored there too (the law steps, then is reset to the arm), so that the law goes
+//!   on from the arm at rest when the servo tracks again;
 //! - the goal's clock slows to a stop (over [`GOAL_RAMP_S`]) and starts again the same way once
 //!   the servo tracks: a goal move waits where the arm stopped instead of running ahead of it.
 //!
-//! Commanding then resumes with x_c within those bounds of the arm and at rest relative to the
-//! paused goal: no lurch. A re-anchor is a reset of the law: as at start it is not counted in
-//! the energy the law generated (`generated`: it changes the stored energy by where the arm
-//! stands, not by the law's own dynamics), so the supervisor's passivity monitor sees no
-//! generation across it; the steps between re-anchors are counted as ever. The gap between the
-//! bounds and the ramp is what keeps x_c smooth when a slow motion is held: x_c follows the goal
-//! as it slows, within the bounds of the stopped arm, and is not reset at all.
+//! Commanding then resumes with x_c at the arm (or, if it never left the bounds, within them),
+//! at rest relative to the paused goal: no lurch, and the wrench drives the law again from
+//! there. A re-anchor is a reset of the law: as at start it is not counted in the energy the law
+//! generated (`generated`: it changes the stored energy by where the arm stands, not by the
+//! law's own dynamics); the steps are counted as ever, with no supply (a spring relaxing from
+//! rest generates nothing: its account only falls), so the supervisor's passivity monitor sees
+//! no generation across a hold, however strong the push. The bounds and the ramp are what keep
+//! x_c smooth when a slow motion is held: x_c follows the goal as it slows, within the bounds
+//! of the stopped arm, and is not reset at all.
 //!
 //! The law is one of `control::admittance::AdmittanceController`, built from
 //! `[admittance.law]` ([`AdmittanceLaw`], re-exported from `control::admittance`).
@@ -151,7 +157,8 @@ pub struct AdmittanceOutput {
     /// The energy the law generated since the core started: the sum of `dE - port work` over
     /// its steps and gain changes (resets excluded) (J). Theorem 4.1: it does not rise.
     pub generated: f64,
-    /// Whether x_c was re-anchored at the measured pose this cycle (the servo holds).
+    /// Whether x_c was re-anchored at the measured pose this cycle (the servo holds, and x_c
+    /// left the bounds this cycle or an earlier one of the hold).
     pub reanchored: bool,
 }
 
@@ -198,6 +205,7 @@ pub struct AdmittanceCore {
     port_work: f64,
     generated: f64,
     servo_holding: bool,
+    anchored: bool,
     goal_rate: f64,
     reanchors: u64,
 }
@@ -232,6 +240,7 @@ impl AdmittanceCore {
             port_work: 0.0,
             generated: 0.0,
             servo_holding: false,
+            anchored: false,
             goal_rate: 1.0,
             reanchors: 0,
         })
@@ -243,7 +252,7 @@ impl AdmittanceCore {
         self.servo_holding = holding;
     }
 
-    /// How many times x_c was re-anchored at the arm while the servo held.
+    /// How many cycles ended with x_c re-anchored at the arm while the servo held.
     #[must_use]
     pub fn reanchors(&self) -> u64 {
         self.reanchors
@@ -368,18 +377,12 @@ impl AdmittanceCore {
             self.law.reset_at_rest(UnitDualQuat::IDENTITY);
         }
         let desired = paced(goal.sample(), rate, rate_dot);
-        // while the servo holds, x_c stays at the arm: re-anchored there (at rest, as at start)
-        // once it would leave the bounds; a reset, not counted in `generated`
-        let mut reanchored = false;
-        if self.servo_holding && !self.taring {
-            let x_c = desired.x * self.law.displacement().inverse();
-            if away(&x_c, &x) {
-                self.law.reset_at_rest(x.inverse() * desired.x);
-                self.reanchors += 1;
-                reanchored = true;
-            }
-        }
-        let wrench = if fresh {
+        // while the servo holds the port is closed: the arm stands, the wrench does no work on
+        // it, and driving x_c with it would only throw the work away at the next re-anchor (the
+        // law restarted from rest each cycle under a strong push would count the discrete step's
+        // first-step bias, 0.5 K x v dt, as generated: a false rise for the passivity monitor)
+        let held = self.servo_holding && !self.taring;
+        let wrench = if fresh && !held {
             self.wrench
         } else {
             PureDualQuat::ZERO
@@ -408,6 +411,28 @@ impl AdmittanceCore {
             self.port_work += work;
             self.generated += e1 - e0 - work;
         }
+        // while the servo holds, x_c stays at the arm: once it would leave the bounds it is
+        // re-anchored there (at rest relative to the goal, as at start), and from then on every
+        // held cycle ends there, so that commanding resumes from the arm at rest; a reset, not
+        // counted in `generated`
+        let mut reference = reference;
+        let mut reanchored = false;
+        if held && (self.anchored || away(&reference.x, &x)) {
+            let x_cd = x.inverse() * desired.x;
+            self.law.reset_at_rest(x_cd);
+            let c = x_cd.inverse().dual_quat();
+            reference = PoseTrajectory {
+                x,
+                dx: desired.dx * c,
+                ddx: desired.ddx * c,
+            };
+            self.anchored = true;
+            self.reanchors += 1;
+            reanchored = true;
+        }
+        if !held {
+            self.anchored = false;
+        }
         Ok(AdmittanceOutput {
             reference,
             desired,
@@ -415,7 +440,7 @@ impl AdmittanceCore {
             raw: self.raw,
             compensated: self.compensated,
             last_error: self.last_error,
-            energy: e1,
+            energy: self.law.energy(),
             port_power: work / dt,
             port_work: self.port_work,
             generated: self.generated,

@@ -193,9 +193,9 @@ fn dist(a: &UnitDualQuat, b: &UnitDualQuat) -> f64 {
 }
 
 /// A 10 N push along x; at 1 s the robot refuses commands for 1 s. Returns |x - x_c| at the
-/// end of the refusal, the largest |x - x_c| once the admittance had seen it, the rise of the
-/// energy account across it, the deflection at the end, and the commands' worst step, speed
-/// and speed change from the resume on.
+/// end of the refusal, the largest |x - x_c| once the admittance had seen it, the largest rise
+/// of the energy account from its lowest, from the hold to 1 s after it, the deflection at the
+/// end, and the commands' worst step, speed and speed change from the resume on.
 fn push_refused(tell: bool) -> (f64, f64, f64, f64, [f64; 3], u64) {
     let mut h = Harness::new(tell);
     for _ in 0..200 {
@@ -213,12 +213,22 @@ fn push_refused(tell: bool) -> (f64, f64, f64, f64, [f64; 3], u64) {
     for _ in 0..1000 {
         h.tick(Hold::None);
     }
-    let before = h.generated;
+    // the rise of the account from its lowest since the hold began (what the passivity monitor
+    // sees)
+    let mut lowest = h.generated;
+    let mut rise: f64 = 0.0;
     let mut held_worst: f64 = 0.0;
     let mut last = t0;
     let mut reanchors = 0;
     for k in 0..1000 {
         last = h.tick(Hold::Link);
+        lowest = lowest.min(last.generated);
+        rise = rise.max(last.generated - lowest);
+        assert!(
+            last.generated - lowest <= 1e-12,
+            "the account rose {} J while held",
+            last.generated - lowest
+        );
         reanchors += u64::from(last.reanchored);
         // from the admittance's second cycle of the hold on (it sees the hold a cycle late)
         if k >= 4 {
@@ -228,11 +238,11 @@ fn push_refused(tell: bool) -> (f64, f64, f64, f64, [f64; 3], u64) {
     let at_resume = dist(&last.x, &last.x_c);
     let mut prev = last;
     let mut worst = [0.0f64; 3];
-    let mut rise: f64 = h.generated - before;
     for k in 0..4000 {
         let t = h.tick(Hold::None);
-        if k < 3000 {
-            rise = rise.max(t.generated - before);
+        if k < 1000 {
+            lowest = lowest.min(t.generated);
+            rise = rise.max(t.generated - lowest);
         }
         for i in 0..7 {
             if k > 0 {
@@ -264,8 +274,10 @@ fn a_push_while_the_robot_refuses_commands_keeps_x_c_at_the_arm_and_resumes_with
         "x_c left the standing arm by {held} m"
     );
     assert!(at_resume < 1e-3, "|x - x_c| at the resume: {at_resume} m");
+    // (nothing while held, asserted each cycle; then the resumed push's first step from rest,
+    // as at any push's start: the passivity monitor's threshold is 0.1 J)
     assert!(
-        rise < 1e-6,
+        rise < 1e-4,
         "the energy account rose {rise} J across the hold"
     );
     assert!(
@@ -413,4 +425,46 @@ fn the_simulated_robots_brakes_hold_the_arm_while_its_sensor_samples_on() {
         );
         assert!((sim.time() - 0.5).abs() < 1e-9);
     }
+}
+
+/// A push far beyond the supervisor's force limit (200 N) while the servo holds: x_c kept at the
+/// arm, re-anchored every few cycles, and the energy account does not rise (the port is closed
+/// while held; restarting the law from rest under the push each cycle would count its first
+/// step's bias, about 0.3 J/s here, as generated).
+#[test]
+fn a_strong_push_while_held_generates_nothing_for_the_passivity_monitor() {
+    let mut h = Harness::new(true);
+    for _ in 0..200 {
+        h.tick(Hold::None);
+    }
+    h.sim
+        .push(
+            PureDualQuat::new(Vec3::new(0.0, 0.0, -200.0), Vec3::zeros()),
+            2.0,
+        )
+        .unwrap();
+    // the push moves x_c (and the arm after it) for 20 ms before the supervisor's hold
+    for _ in 0..20 {
+        h.tick(Hold::None);
+    }
+    let mut lowest = h.generated;
+    let (mut rise, mut worst): (f64, f64) = (0.0, 0.0);
+    let mut reanchors = 0;
+    for k in 0..2000 {
+        let t = h.tick(Hold::Supervisor);
+        lowest = lowest.min(t.generated);
+        rise = rise.max(t.generated - lowest);
+        reanchors += u64::from(t.reanchored);
+        if k >= 300 {
+            // once the arm has come to rest (the hold's ramp)
+            worst = worst.max(dist(&t.x, &t.x_c));
+        }
+    }
+    eprintln!(
+        "200 N while held: generated rose at most {rise:.2e} J, {reanchors} re-anchors, |x - x_c| \
+         at most {:.3} mm",
+        worst * 1e3
+    );
+    assert!(rise <= 1e-9, "the account rose {rise} J while held");
+    assert!(worst <= REANCHOR_DISTANCE_M + 1e-4, "{worst}");
 }
