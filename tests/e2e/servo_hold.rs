@@ -480,18 +480,25 @@ fn push_while_refused(name: &str, config: &PathBuf, tools: bool) {
         "a joint's commanded speed jumped {dqd} rad/s in one cycle"
     );
 
-    // the passivity monitor's account: no rise across the hold
-    let g0 = r.generated.iter().rfind(|g| g.0 <= t0).map_or(0.0, |g| g.1);
-    let rise = r
-        .generated
-        .iter()
-        .filter(|g| g.0 > t0)
-        .map(|g| g.1 - g0)
-        .fold(f64::NEG_INFINITY, f64::max);
-    eprintln!("generated: {rise:.2e} J from the hold on");
+    // the passivity monitor's account: its rise from its lowest (what the monitor checks over
+    // its window), while held, and from the hold to 1 s after it
+    let (mut lowest, mut held_rise, mut rise) = (f64::INFINITY, 0.0f64, 0.0f64);
+    for &(t, g) in r.generated.iter().filter(|g| g.0 > t0) {
+        lowest = lowest.min(g);
+        if t <= t1 {
+            held_rise = held_rise.max(g - lowest);
+        }
+        if t <= t1 + 1_000_000_000 {
+            rise = rise.max(g - lowest);
+        }
+    }
+    eprintln!(
+        "generated: rose {held_rise:.2e} J while held, {rise:.2e} J until 1 s after (the \
+         monitor's threshold 0.1 J)"
+    );
     assert!(
-        rise < 1e-3,
-        "the admittance generated {rise} J across the hold"
+        held_rise < 1e-9 && rise < 1e-3,
+        "the admittance generated {held_rise} J while held, {rise} J across the hold"
     );
 
     // the push deflects x_c on once commanding resumes: toward f / K
