@@ -350,14 +350,18 @@ impl AdmittanceCore {
         }
         // the goal's clock: stopping while the servo holds, at its pace otherwise, ramped
         let rate0 = self.goal_rate;
-        let ramp = dt / GOAL_RAMP_S;
+        let ramp = if dt.is_finite() && dt > 0.0 {
+            dt / GOAL_RAMP_S
+        } else {
+            0.0
+        };
         let rate = if self.servo_holding {
             (rate0 - ramp).max(0.0)
         } else {
             (rate0 + ramp).min(1.0)
         };
         self.goal_rate = rate;
-        let rate_dot = (rate - rate0) / dt;
+        let rate_dot = if ramp > 0.0 { (rate - rate0) / dt } else { 0.0 };
         // bumpless start: x_c = x, x_d = x unless a goal is set
         let goal = match &mut self.goal {
             Some(g) => {
