@@ -7,6 +7,30 @@
 //! `wrench_timeout` marks the reference invalid (the servo then holds): a compliant arm must not
 //! act on a wrench it no longer measures.
 //!
+//! While the servo holds ([`AdmittanceCore::set_servo_holding`], for any cause), the arm stands
+//! and x_c must not run away from it (wind-up: under a push the law would go on deflecting x_c,
+//! and the arm would lurch after it when commanding resumes). So, while held:
+//!
+//! - the law's port is closed: the measured wrench does not drive it (the arm stands, so the
+//!   wrench does no work on it; its readings still go out);
+//! - x_c is kept at the arm: once it would be more than [`REANCHOR_DISTANCE_M`] or
+//!   [`REANCHOR_ANGLE_RAD`] from the measured pose, it is re-anchored there (the bumpless start's
+//!   reset: `x_c = x`, at rest, [`AdmittanceCore::restart`]), and every later cycle of the hold
+//!   ends re-anchored there too (the law steps, then is reset to the arm), so that the law goes
+//!   on from the arm at rest when the servo tracks again;
+//! - the goal's clock slows to a stop (over [`GOAL_RAMP_S`]) and starts again the same way once
+//!   the servo tracks: a goal move waits where the arm stopped instead of running ahead of it.
+//!
+//! Commanding then resumes with x_c at the arm (or, if it never left the bounds, within them),
+//! at rest relative to the paused goal: no lurch, and the wrench drives the law again from
+//! there. A re-anchor is a reset of the law: as at start it is not counted in the energy the law
+//! generated (`generated`: it changes the stored energy by where the arm stands, not by the
+//! law's own dynamics); the steps are counted as ever, with no supply (a spring relaxing from
+//! rest generates nothing: its account only falls), so the supervisor's passivity monitor sees
+//! no generation across a hold, however strong the push. The bounds and the ramp are what keep
+//! x_c smooth when a slow motion is held: x_c follows the goal as it slows, within the bounds
+//! of the stopped arm, and is not reset at all.
+//!
 //! The law is one of `control::admittance::AdmittanceController`, built from
 //! `[admittance.law]` ([`AdmittanceLaw`], re-exported from `control::admittance`).
 
@@ -55,6 +79,38 @@ impl std::error::Error for AdmittanceConfigError {
     }
 }
 
+/// While the servo holds, x_c is re-anchored at the measured pose once it is farther from it than
+/// this (m).
+pub const REANCHOR_DISTANCE_M: f64 = 5e-4;
+/// While the servo holds, x_c is re-anchored at the measured pose once it is turned from it by
+/// more than this (rad).
+pub const REANCHOR_ANGLE_RAD: f64 = 5e-3;
+/// How long the goal's clock takes to stop when the servo holds, and to reach its pace again
+/// when the servo tracks (s): x_d slows down and speeds up smoothly (its speed scaled by a
+/// linear ramp).
+pub const GOAL_RAMP_S: f64 = 0.1;
+
+/// The goal's sample with its clock running at `rate` (changing by `rate_dot` per s): the
+/// velocity scaled by `rate`, the acceleration by `rate^2` plus `rate_dot` times the velocity.
+fn paced(p: PoseTrajectory, rate: f64, rate_dot: f64) -> PoseTrajectory {
+    if rate == 1.0 && rate_dot == 0.0 {
+        return p;
+    }
+    PoseTrajectory {
+        x: p.x,
+        dx: p.dx * rate,
+        ddx: p.ddx * (rate * rate) + p.dx * rate_dot,
+    }
+}
+
+/// Whether `x_c` is farther from `x` than the re-anchoring bounds.
+fn away(x_c: &UnitDualQuat, x: &UnitDualQuat) -> bool {
+    let d = (x_c.translation() - x.translation()).norm();
+    let phi = (x_c.rotation().inverse() * x.rotation()).angle();
+    let angle = phi.min(2.0 * core::f64::consts::PI - phi).abs();
+    !(d <= REANCHOR_DISTANCE_M && angle <= REANCHOR_ANGLE_RAD)
+}
+
 /// The name [`AdmittanceCore::new`]'s error had when it was a `String` (the processes' error
 /// types name it so): now [`AdmittanceConfigError`].
 pub type LawError = AdmittanceConfigError;
@@ -101,6 +157,9 @@ pub struct AdmittanceOutput {
     /// The energy the law generated since the core started: the sum of `dE - port work` over
     /// its steps and gain changes (resets excluded) (J). Theorem 4.1: it does not rise.
     pub generated: f64,
+    /// Whether x_c was re-anchored at the measured pose this cycle (the servo holds, and x_c
+    /// left the bounds this cycle or an earlier one of the hold).
+    pub reanchored: bool,
 }
 
 /// Why a cycle was refused (the state is left as it was).
@@ -145,6 +204,10 @@ pub struct AdmittanceCore {
     taring: bool,
     port_work: f64,
     generated: f64,
+    servo_holding: bool,
+    anchored: bool,
+    goal_rate: f64,
+    reanchors: u64,
 }
 
 impl AdmittanceCore {
@@ -176,7 +239,29 @@ impl AdmittanceCore {
             taring: false,
             port_work: 0.0,
             generated: 0.0,
+            servo_holding: false,
+            anchored: false,
+            goal_rate: 1.0,
+            reanchors: 0,
         })
+    }
+
+    /// Whether the servo holds now (its robot state's mode, or its status): while it does, the
+    /// next cycles keep x_c at the arm and let the goal wait (the module's documentation).
+    pub fn set_servo_holding(&mut self, holding: bool) {
+        self.servo_holding = holding;
+    }
+
+    /// How many cycles ended with x_c re-anchored at the arm while the servo held.
+    #[must_use]
+    pub fn reanchors(&self) -> u64 {
+        self.reanchors
+    }
+
+    /// The goal's clock rate now: 1 at its pace, 0 stopped while the servo holds.
+    #[must_use]
+    pub fn goal_rate(&self) -> f64 {
+        self.goal_rate
     }
 
     /// Replaces the law's gains by `law`'s, keeping its state (displacement and velocity), so
@@ -263,10 +348,24 @@ impl AdmittanceCore {
                 self.law.reset_at_rest(UnitDualQuat::IDENTITY);
             }
         }
+        // the goal's clock: stopping while the servo holds, at its pace otherwise, ramped
+        let rate0 = self.goal_rate;
+        let ramp = if dt.is_finite() && dt > 0.0 {
+            dt / GOAL_RAMP_S
+        } else {
+            0.0
+        };
+        let rate = if self.servo_holding {
+            (rate0 - ramp).max(0.0)
+        } else {
+            (rate0 + ramp).min(1.0)
+        };
+        self.goal_rate = rate;
+        let rate_dot = if ramp > 0.0 { (rate - rate0) / dt } else { 0.0 };
         // bumpless start: x_c = x, x_d = x unless a goal is set
         let goal = match &mut self.goal {
             Some(g) => {
-                g.advance(dt);
+                g.advance(dt * 0.5 * (rate0 + rate));
                 g
             }
             None => {
@@ -281,8 +380,13 @@ impl AdmittanceCore {
             *goal = GoalTrajectory::hold(x);
             self.law.reset_at_rest(UnitDualQuat::IDENTITY);
         }
-        let desired = goal.sample();
-        let wrench = if fresh {
+        let desired = paced(goal.sample(), rate, rate_dot);
+        // while the servo holds the port is closed: the arm stands, the wrench does no work on
+        // it, and driving x_c with it would only throw the work away at the next re-anchor (the
+        // law restarted from rest each cycle under a strong push would count the discrete step's
+        // first-step bias, 0.5 K x v dt, as generated: a false rise for the passivity monitor)
+        let held = self.servo_holding && !self.taring;
+        let wrench = if fresh && !held {
             self.wrench
         } else {
             PureDualQuat::ZERO
@@ -311,6 +415,28 @@ impl AdmittanceCore {
             self.port_work += work;
             self.generated += e1 - e0 - work;
         }
+        // while the servo holds, x_c stays at the arm: once it would leave the bounds it is
+        // re-anchored there (at rest relative to the goal, as at start), and from then on every
+        // held cycle ends there, so that commanding resumes from the arm at rest; a reset, not
+        // counted in `generated`
+        let mut reference = reference;
+        let mut reanchored = false;
+        if held && (self.anchored || away(&reference.x, &x)) {
+            let x_cd = x.inverse() * desired.x;
+            self.law.reset_at_rest(x_cd);
+            let c = x_cd.inverse().dual_quat();
+            reference = PoseTrajectory {
+                x,
+                dx: desired.dx * c,
+                ddx: desired.ddx * c,
+            };
+            self.anchored = true;
+            self.reanchors += 1;
+            reanchored = true;
+        }
+        if !held {
+            self.anchored = false;
+        }
         Ok(AdmittanceOutput {
             reference,
             desired,
@@ -318,10 +444,11 @@ impl AdmittanceCore {
             raw: self.raw,
             compensated: self.compensated,
             last_error: self.last_error,
-            energy: e1,
+            energy: self.law.energy(),
             port_power: work / dt,
             port_work: self.port_work,
             generated: self.generated,
+            reanchored,
         })
     }
 
