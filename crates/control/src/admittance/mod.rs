@@ -19,6 +19,7 @@
 //! The sign of the state is kept continuous, so `x_c` never jumps.
 
 mod acim;
+mod advance;
 mod aclog;
 mod aclog_only;
 mod aclog_twist;
