@@ -14,6 +14,7 @@
 //!   commands;
 //! - [`link`]: the robot and sensor links over their wire protocols (KUKA FRI, ATI Net F/T RDT):
 //!   the servo's FRI side, the simulator's cabinet arm and sensor, the admittance's sensor thread;
+//! - [`trigger`]: when the admittance runs a cycle (its clock, or the F/T sample's arrival);
 //! - [`logging`]: every process's `tracing` subscriber (the filter from `--log`, `RUST_LOG` or
 //!   `cell.log`; a terminal, journal or plain format).
 
@@ -32,3 +33,4 @@ pub mod servo;
 pub mod shell;
 pub mod sim_robot;
 pub mod supervisor;
+pub mod trigger;

@@ -19,6 +19,7 @@ use crate::config::{CellConfig, ConfigError, Link, SensorLink};
 use crate::goal::GoalLimits;
 use crate::servo::InnerLoop;
 use crate::supervisor::{Limits, Process, Reactions};
+use crate::trigger::Trigger;
 
 /// What the command line changes in the configuration as written; applied before it is
 /// validated, so that the result is checked as a whole.
@@ -170,6 +171,9 @@ pub struct ServoPlan {
     pub rt: rt::LoopConfig,
     /// Servo cycles per admittance cycle (at least 1).
     pub admittance_ratio: u64,
+    /// What starts an admittance cycle: in lockstep the servo asks the same rule as the
+    /// admittance which cycles those are ([`crate::trigger::lockstep_cycle`]).
+    pub admittance_trigger: Trigger,
 }
 
 /// The admittance's plan.
@@ -197,6 +201,9 @@ pub struct AdmittancePlan {
     pub goal_limits: GoalLimits,
     /// Servo cycles per admittance cycle (at least 1).
     pub servo_ratio: u64,
+    /// What starts a cycle (`admittance.trigger`); with the sensor, `period_ns` is its samples
+    /// per cycle times the sensor's period.
+    pub trigger: Trigger,
 }
 
 /// The supervisor's plan.
@@ -410,6 +417,9 @@ impl Plan {
             required.push((Process::Sim, deadline));
         }
         let ratio = (c.servo.rate_hz / c.admittance.rate_hz).round().max(1.0) as u64;
+        // the sensor's rate is the wrench pipeline's clock
+        let sensor_hz = wrench_config.sample_rate_hz;
+        let trigger = Trigger::resolve(c.admittance.trigger, sensor_hz, c.admittance.rate_hz);
         Ok(Plan {
             file: file.to_string(),
             name: c.cell.name.clone(),
@@ -427,10 +437,11 @@ impl Plan {
                 inner: c.servo.inner.clone(),
                 rt: c.servo.rt.loop_config(c.servo.rate_hz),
                 admittance_ratio: ratio,
+                admittance_trigger: trigger,
             },
             admittance: AdmittancePlan {
                 rate_hz: c.admittance.rate_hz,
-                period_ns: period_ns(c.admittance.rate_hz),
+                period_ns: trigger.period_ns(period_ns(c.admittance.rate_hz), sensor_hz),
                 reference_horizon_ns: (c.admittance.reference_horizon_s * 1e9).round() as u64,
                 wrench_timeout_s: c.admittance.wrench_timeout_s,
                 wrench_config,
@@ -440,6 +451,7 @@ impl Plan {
                 rt: c.admittance.rt.loop_config(c.admittance.rate_hz),
                 goal_limits: sup.goal_limits(),
                 servo_ratio: ratio,
+                trigger,
             },
             supervisor: SupervisorPlan {
                 rate_hz: sup.rate_hz,

@@ -58,6 +58,67 @@ fn a_value_out_of_range_names_the_key_its_line_and_the_range() {
 }
 
 #[test]
+fn the_admittance_trigger_is_the_sensor_by_default_and_a_wrong_one_is_refused_at_its_line() {
+    use cell::config::AdmittanceTrigger;
+    let (path, text) = shipped();
+    let c = CellConfig::parse(&path, &text).unwrap();
+    assert_eq!(c.admittance.trigger, AdmittanceTrigger::Sensor);
+    let c = CellConfig::parse(&path, &text.replace("trigger = \"sensor\"\n", "")).unwrap();
+    assert_eq!(c.admittance.trigger, AdmittanceTrigger::Sensor, "the default");
+    let c = CellConfig::parse(
+        &path,
+        &text.replace("trigger = \"sensor\"", "trigger = \"timer\""),
+    )
+    .unwrap();
+    assert_eq!(c.admittance.trigger, AdmittanceTrigger::Timer);
+    let e = refused(|t| t.replace("trigger = \"sensor\"", "trigger = \"clock\""));
+    assert_eq!(e.line, line_of(&text, "trigger = \"sensor\""), "{e}");
+    assert!(
+        e.reason.contains("clock") && e.reason.contains("sensor") && e.reason.contains("timer"),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_sensor_trigger_runs_the_admittance_on_whole_sensor_periods() {
+    use cell::plan::{Overrides, Plan};
+    use cell::trigger::Trigger;
+    let (path, text) = shipped();
+    // the shipped cell: a 1 kHz Net F/T and a 500 Hz admittance, every second sample
+    let p = Plan::from_text(&path, &text, &Overrides::default()).unwrap();
+    assert_eq!(p.admittance.trigger, Trigger::Sensor { every: 2 });
+    assert_eq!(p.servo.admittance_trigger, p.admittance.trigger);
+    assert_eq!(p.admittance.period_ns, 2_000_000);
+    // 300 Hz asked of a 1 kHz sensor: every fourth sample, 250 Hz (never faster than asked)
+    let p = Plan::from_text(
+        &path,
+        &text.replacen("rate_hz = 500.0", "rate_hz = 300.0", 1),
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(p.admittance.trigger, Trigger::Sensor { every: 4 });
+    assert_eq!(p.admittance.period_ns, 4_000_000);
+    // the timer: its own rate, as before
+    let p = Plan::from_text(
+        &path,
+        &text
+            .replacen("rate_hz = 500.0", "rate_hz = 300.0", 1)
+            .replace("trigger = \"sensor\"", "trigger = \"timer\""),
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(p.admittance.trigger, Trigger::Timer);
+    assert_eq!(p.admittance.period_ns, 3_333_333);
+    // the simulator's topic (--sim): one sample per servo cycle
+    let sim = Overrides {
+        sim: true,
+        ..Overrides::default()
+    };
+    let p = Plan::from_text(&path, &text, &sim).unwrap();
+    assert_eq!(p.admittance.trigger, Trigger::Sensor { every: 2 });
+}
+
+#[test]
 fn a_log_filter_that_does_not_parse_is_refused_at_its_line() {
     let (path, text) = shipped();
     let e = refused(|t| t.replace("log = \"info\"", "log = \"cell=loud\""));

@@ -257,9 +257,30 @@ pub struct AdmittanceSection {
     /// The law and its parameters.
     #[serde(default = "AdmittanceLaw::default_aclog")]
     pub law: AdmittanceLaw,
+    /// What starts an admittance cycle: an F/T sample's arrival (`"sensor"`, the default) or
+    /// the admittance's own clock (`"timer"`).
+    #[serde(default)]
+    pub trigger: AdmittanceTrigger,
     /// Real-time settings.
     #[serde(default)]
     pub rt: RtSettings,
+}
+
+/// What starts an admittance cycle (`admittance.trigger`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AdmittanceTrigger {
+    /// The arrival of an F/T sample (the `ft` event of whoever publishes `FtSample`: the Net F/T
+    /// driver's thread or the simulator), at most one cycle per admittance period: the first
+    /// sample of each run of `d` samples of the sensor's own sequence, `d = ceil(sensor rate /
+    /// rate_hz)`, so the period is `d` sensor periods; when no sample comes for a period and a
+    /// half, a cycle runs without one (the heartbeat and the wrench's timeout go on as with the
+    /// timer). The default: the sample is what the admittance answers, and its answer then
+    /// reaches the servo's next cycle.
+    #[default]
+    Sensor,
+    /// The admittance's own periodic loop at `rate_hz`, free of the sensor (as before issue 16).
+    Timer,
 }
 
 fn default_admittance_rate() -> f64 {
