@@ -571,11 +571,12 @@ impl SensorFaults {
     }
 }
 
-/// Where the simulator's wrist sensor goes: the `FtSample` topic, or an RDT stream on
-/// `netft.sensor` as the Net F/T box serves it.
+/// Where the simulator's wrist sensor goes: the `FtSample` topic (and its arrival, the
+/// [`super::sensor::FT_EVENT`] event), or an RDT stream on `netft.sensor` as the Net F/T box
+/// serves it (the admittance's driver thread then publishes and notifies).
 pub enum SensorOut {
-    /// The `FtSample` topic.
-    Shm(bus::Publisher<FtSample>),
+    /// The `FtSample` topic, and the event notified after each sample.
+    Shm(bus::Publisher<FtSample>, bus::Notifier),
     /// An RDT stream, as the Net F/T box serves it.
     NetFt(Box<netft::SensorSim<LatestWrench>>),
 }
@@ -584,7 +585,11 @@ impl SensorOut {
     /// The sensor output of `plan` on `cell`.
     pub fn open(plan: &SensorPlan, cell: &Cell) -> Result<SensorOut, SensorOpenError> {
         match plan {
-            SensorPlan::Shm => Ok(SensorOut::Shm(cell.publisher().on_bus(Process::Sim)?)),
+            SensorPlan::Shm => Ok(SensorOut::Shm(
+                cell.publisher().on_bus(Process::Sim)?,
+                cell.notifier(super::sensor::FT_EVENT)
+                    .on_bus(Process::Sim)?,
+            )),
             SensorPlan::Netft(nf) => {
                 let sensor = nf.sensor;
                 let s = netft::SensorSim::open(
@@ -621,13 +626,16 @@ impl SensorOut {
     /// The sensor's reading `wrench` (sample `seq`) at servo cycle `k`.
     pub fn emit(&mut self, k: u64, wrench: [f64; 6], seq: u64) -> Result<(), MirrorError> {
         match self {
-            SensorOut::Shm(p) => {
+            SensorOut::Shm(p, arrived) => {
                 let f = FtSample {
                     header: bus::Header::now(k, true),
                     sensor_sequence: seq,
                     wrench,
                 };
                 p.publish(&f).map_err(MirrorError::Publish)?;
+                // a lost wake-up is a late cycle for the admittance (its wait has a timeout),
+                // not a reason to stop the arm
+                let _ = arrived.notify();
             }
             SensorOut::NetFt(s) => {
                 s.source_mut().0 = wrench;

@@ -85,10 +85,14 @@ pub fn open_netft_driver(plan: &NetftPlan) -> Result<netft::Driver, SensorOpenEr
     Ok(driver)
 }
 
+/// The event whoever publishes `FtSample` notifies after each sample: the admittance's loop
+/// waits on it with `admittance.trigger = "sensor"` ([`crate::trigger`]).
+pub const FT_EVENT: &str = "ft";
+
 /// The admittance process's sensor thread: each sample of `driver` published on the raw
-/// wrench topic of the cell `cell_name` (`FtSample`, valid unless the box flagged it), the
-/// stream asked for again when it stays quiet for [`RDT_RESTART_AFTER`], until `stop`. Returns
-/// the driver's counters.
+/// wrench topic of the cell `cell_name` (`FtSample`, valid unless the box flagged it) and
+/// [`FT_EVENT`] notified, the stream asked for again when it stays quiet for
+/// [`RDT_RESTART_AFTER`], until `stop`. Returns the driver's counters.
 pub fn run_netft_driver(
     cell_name: &str,
     plan: &NetftPlan,
@@ -97,6 +101,7 @@ pub fn run_netft_driver(
 ) -> Result<netft::DriverStats, SensorOpenError> {
     let cell = Cell::open(cell_name, Process::Admittance).on_bus(Process::Admittance)?;
     let mut samples = cell.publisher::<FtSample>().on_bus(Process::Admittance)?;
+    let arrived = cell.notifier(FT_EVENT).on_bus(Process::Admittance)?;
     let mut last_data = Instant::now();
     let mut biased = !plan.bias_at_start;
     while !stop.load(Ordering::Relaxed) {
@@ -113,6 +118,7 @@ pub fn run_netft_driver(
                     wrench: s.wrench,
                 };
                 let _ = samples.publish(&f);
+                let _ = arrived.notify();
             }
             Ok(_) => {
                 if last_data.elapsed() >= RDT_RESTART_AFTER {

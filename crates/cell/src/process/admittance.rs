@@ -15,10 +15,12 @@ use wrench::{RawSample, WrenchPipeline};
 
 use super::{CoreError, ProcessError};
 use crate::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
+use crate::link::sensor::FT_EVENT;
 use crate::link::shm::LOCKSTEP_TIMEOUT;
 use crate::link::{open_netft_driver, run_netft_driver};
 use crate::plan::{Plan, SensorPlan};
 use crate::shell::{Beat, OnBus, cycle_stats, periodic_loop, prepare_rt};
+use crate::trigger::{Gate, SensorGate, Trigger, lockstep_cycle};
 
 /// The admittance process of `plan`, until `stop`; with a Net F/T sensor, its driver's thread
 /// beside the loop.
@@ -57,37 +59,113 @@ pub fn run_admittance(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     })
 }
 
-/// The admittance's pace: its own periodic loop, or the servo's state events in lockstep (an
-/// admittance cycle on every `ratio`-th servo cycle, each state once, and only the F/T samples
-/// of cycles up to it).
+/// The admittance's pace (`admittance.trigger`, [`crate::trigger`]): its own periodic loop
+/// (the timer), the F/T samples' arrival (the sensor), or, in lockstep, the servo's state
+/// events (an admittance cycle on the servo cycles [`crate::trigger::lockstep_cycle`] says, each
+/// state once, and only the F/T samples of cycles up to it).
 // one value per process, made once
 #[allow(clippy::large_enum_variant)]
 enum Pace {
     Periodic(rt::PeriodicLoop),
+    /// Real time, woken by the `ft` event: a cycle when [`SensorGate`] says so.
+    Sensor {
+        ft_event: bus::Listener,
+        gate: SensorGate,
+        stats: rt::CycleStatistics,
+        woke_ns: Option<u64>,
+    },
     Lockstep {
         state_event: bus::Listener,
         ratio: u64,
+        trigger: Trigger,
     },
 }
 
 struct StateFeed {
     pace: Pace,
     last_state: Option<u64>,
+    /// With the sensor trigger: the F/T samples taken off the topic while waiting (to see
+    /// which arrived) and not yet handed to a cycle (in lockstep, those of later cycles).
+    held: Vec<FtSample>,
 }
 
 impl StateFeed {
+    /// The F/T samples on the topic into `held` (the oldest dropped when it is full); returns
+    /// the newest one's sensor sequence and stamp.
+    fn hold(held: &mut Vec<FtSample>, ft: &mut bus::Subscriber<FtSample>) -> Option<(u64, u64)> {
+        let mut newest = None;
+        let _ = ft.for_each(|s| {
+            if held.len() == held.capacity() && !held.is_empty() {
+                held.remove(0);
+            }
+            held.push(*s);
+            newest = Some((s.sensor_sequence, s.header.timestamp_ns));
+        });
+        newest
+    }
+
     /// The robot state to run this cycle on, waiting as the pace says.
-    fn next(&mut self, states: &mut bus::Subscriber<RobotState>) -> Option<RobotState> {
+    fn next(
+        &mut self,
+        states: &mut bus::Subscriber<RobotState>,
+        ft: &mut bus::Subscriber<FtSample>,
+    ) -> Option<RobotState> {
         match &mut self.pace {
             Pace::Periodic(lp) => {
                 lp.wait();
                 states.latest().ok().flatten()
             }
-            Pace::Lockstep { state_event, ratio } => {
+            Pace::Sensor {
+                ft_event,
+                gate,
+                stats,
+                woke_ns,
+            } => {
+                loop {
+                    let newest = StateFeed::hold(&mut self.held, ft);
+                    let now = bus::monotonic_ns();
+                    match gate.decide(now, newest.map(|n| n.0)) {
+                        Gate::Sample => {
+                            // lateness: from the sample's publication to this wake
+                            let stamp = newest.map_or(now, |n| n.1);
+                            stats.record_wake(now.saturating_sub(stamp), 0);
+                            break;
+                        }
+                        Gate::Silent => {
+                            // a cycle without a sample counts as an overrun
+                            stats.record_wake(0, 1);
+                            break;
+                        }
+                        Gate::Wait { until_ns } => {
+                            let left =
+                                std::time::Duration::from_nanos(until_ns.saturating_sub(now));
+                            let _ = ft_event.wait(left);
+                        }
+                    }
+                }
+                *woke_ns = Some(bus::monotonic_ns());
+                states.latest().ok().flatten()
+            }
+            Pace::Lockstep {
+                state_event,
+                ratio,
+                trigger,
+            } => {
                 let _ = state_event.wait(LOCKSTEP_TIMEOUT);
+                if matches!(trigger, Trigger::Sensor { .. }) {
+                    let _ = StateFeed::hold(&mut self.held, ft);
+                }
+                let held = &self.held;
                 let mut newest = None;
                 let _ = states.for_each(|s| {
-                    if s.header.sequence.is_multiple_of(*ratio) {
+                    let k = s.header.sequence;
+                    // the sample published with measurement k, if one was
+                    let sample = held
+                        .iter()
+                        .rev()
+                        .find(|f| f.header.sequence == k)
+                        .map(|f| f.sensor_sequence);
+                    if lockstep_cycle(*trigger, *ratio, k, sample) {
                         newest = Some(*s);
                     }
                 });
@@ -96,11 +174,47 @@ impl StateFeed {
         }
     }
 
-    /// Whether the F/T sample `s` belongs to the cycle of `state`.
-    fn admits(&self, s: &FtSample, state: &RobotState) -> bool {
-        match self.pace {
-            Pace::Periodic(_) => true,
-            Pace::Lockstep { .. } => s.header.sequence <= state.header.sequence,
+    /// The F/T samples of the cycle of `state`, each to `f`: in lockstep those of cycles up to
+    /// it (with the timer the later ones are dropped, as they always were; with the sensor they
+    /// wait for their cycle), in real time all that came.
+    fn take_samples(
+        &mut self,
+        ft: &mut bus::Subscriber<FtSample>,
+        state: &RobotState,
+        mut f: impl FnMut(&FtSample),
+    ) {
+        let k = state.header.sequence;
+        match &self.pace {
+            Pace::Periodic(_) => {
+                let _ = ft.for_each(|s| f(s));
+            }
+            Pace::Lockstep {
+                trigger: Trigger::Timer,
+                ..
+            } => {
+                let _ = ft.for_each(|s| {
+                    if s.header.sequence <= k {
+                        f(s);
+                    }
+                });
+            }
+            Pace::Sensor { .. } => {
+                let _ = StateFeed::hold(&mut self.held, ft);
+                for s in &self.held {
+                    f(s);
+                }
+                self.held.clear();
+            }
+            Pace::Lockstep { .. } => {
+                let _ = StateFeed::hold(&mut self.held, ft);
+                self.held.retain(|s| {
+                    let now = s.header.sequence <= k;
+                    if now {
+                        f(s);
+                    }
+                    !now
+                });
+            }
         }
     }
 
@@ -110,6 +224,12 @@ impl StateFeed {
             Pace::Periodic(lp) => {
                 lp.cycle_done();
                 cycle_stats(&lp.stats().snapshot())
+            }
+            Pace::Sensor { stats, woke_ns, .. } => {
+                if let Some(w) = woke_ns.take() {
+                    stats.record_compute(bus::monotonic_ns().saturating_sub(w));
+                }
+                cycle_stats(&stats.snapshot())
             }
             Pace::Lockstep { .. } => CycleStats::default(),
         }
@@ -151,25 +271,44 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
     let mut beat = Beat::new(&cell, p)?;
     let dt = ap.period_ns as f64 * 1e-9;
     let mut pace = StateFeed {
-        pace: if plan.robot.is_lockstep() {
-            Pace::Lockstep {
+        pace: match (plan.robot.is_lockstep(), ap.trigger) {
+            (true, trigger) => Pace::Lockstep {
                 state_event: cell.listener("state").on_bus(p)?,
                 ratio: ap.servo_ratio,
+                trigger,
+            },
+            (false, Trigger::Timer) => {
+                prepare_rt(&ap.rt, "admittance")?;
+                Pace::Periodic(periodic_loop(ap.period_ns, "admittance")?)
             }
-        } else {
-            prepare_rt(&ap.rt, "admittance")?;
-            Pace::Periodic(periodic_loop(ap.period_ns, "admittance")?)
+            (false, Trigger::Sensor { every }) => {
+                prepare_rt(&ap.rt, "admittance")?;
+                Pace::Sensor {
+                    ft_event: cell.listener(FT_EVENT).on_bus(p)?,
+                    gate: SensorGate::new(every, ap.period_ns, bus::monotonic_ns()),
+                    stats: rt::CycleStatistics::new(),
+                    woke_ns: None,
+                }
+            }
         },
         last_state: None,
+        held: Vec::with_capacity(64),
     };
     let reference_ready = cell.notifier("reference").on_bus(p)?;
     let mut samples: Vec<RawSample> = Vec::with_capacity(64);
     let mut last_seq: Option<u64> = None;
     let mut pending_goal: Option<Goal> = None;
     beat.send(Heartbeat::READY, CycleStats::default(), true);
-    tracing::info!("admittance: {:?} at {} Hz", ap.law, ap.rate_hz);
+    match ap.trigger {
+        Trigger::Timer => tracing::info!("admittance: {:?} at {} Hz", ap.law, ap.rate_hz),
+        Trigger::Sensor { every } => tracing::info!(
+            "admittance: {:?} on the F/T samples, every {every} ({} Hz at most)",
+            ap.law,
+            1e9 / ap.period_ns as f64
+        ),
+    }
     while !stop.load(Ordering::Relaxed) {
-        let state = pace.next(&mut states);
+        let state = pace.next(&mut states, &mut ft);
         let Some(state) = state else {
             beat.send(Heartbeat::STARTING, CycleStats::default(), false);
             continue;
@@ -243,11 +382,10 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
             _ => {}
         });
         samples.clear();
-        let _ = ft.for_each(|s| {
+        pace.take_samples(&mut ft, &state, |s| {
             // a sample the sensor flagged (Net F/T status) is not passed on
             if samples.len() < samples.capacity()
                 && s.header.is_valid()
-                && pace.admits(s, &state)
                 && last_seq.is_none_or(|l| s.sensor_sequence > l)
             {
                 samples.push(RawSample {

@@ -6,7 +6,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
-    Cell, CompliantReference, CycleStats, Heartbeat, JointCommand, Process, RobotState,
+    Cell, CompliantReference, CycleStats, FtSample, Heartbeat, JointCommand, Process, RobotState,
     ServoStatus, SupervisorCommand,
 };
 use control::admittance::PoseTrajectory;
@@ -17,6 +17,7 @@ use crate::link::{self, LinkStatus, Pace, Received, shm::LOCKSTEP_TIMEOUT};
 use crate::plan::Plan;
 use crate::servo::{HoldCause, ServoCore, ServoInput, ServoMode};
 use crate::shell::{Beat, OnBus};
+use crate::trigger::{Trigger, lockstep_cycle};
 
 /// Where the servo's reference comes from, as the link's pace says: the newest one (the servo
 /// or the robot paces), or, in lockstep, the one the admittance computed for this cycle.
@@ -26,19 +27,34 @@ enum ReferenceFeed {
     /// The newest; ages in wall time.
     Newest,
     /// Lockstep: on an admittance cycle the servo tells the admittance its state is out and
-    /// waits for the reference stamped with the cycle; ages count in cycles.
+    /// waits for the reference stamped with the cycle; ages count in cycles. Which cycles are
+    /// admittance cycles the servo asks the admittance's own rule
+    /// ([`crate::trigger::lockstep_cycle`]): with the sensor trigger, from the F/T sample
+    /// published with the measurement (`ft`).
     Lockstep {
         ratio: u64,
+        trigger: Trigger,
+        ft: Option<bus::Subscriber<FtSample>>,
         state_ready: bus::Notifier,
         reference_event: bus::Listener,
     },
 }
 
 impl ReferenceFeed {
-    fn open(pace: Pace, ratio: u64, cell: &Cell) -> Result<ReferenceFeed, ProcessError> {
+    fn open(
+        pace: Pace,
+        ratio: u64,
+        trigger: Trigger,
+        cell: &Cell,
+    ) -> Result<ReferenceFeed, ProcessError> {
         Ok(match pace {
             Pace::Simulator => ReferenceFeed::Lockstep {
                 ratio,
+                trigger,
+                ft: match trigger {
+                    Trigger::Sensor { .. } => Some(cell.subscriber().on_bus(Process::Servo)?),
+                    Trigger::Timer => None,
+                },
                 state_ready: cell.notifier("state").on_bus(Process::Servo)?,
                 reference_event: cell.listener("reference").on_bus(Process::Servo)?,
             },
@@ -50,7 +66,7 @@ impl ReferenceFeed {
     /// lockstep, on an admittance cycle, the admittance computes this cycle's reference from this
     /// cycle's state: `publish_state` sends it first. Returns whether it did.
     fn take(
-        &self,
+        &mut self,
         k: u64,
         references: &mut bus::Subscriber<CompliantReference>,
         reference: &mut Option<CompliantReference>,
@@ -65,10 +81,22 @@ impl ReferenceFeed {
             }
             ReferenceFeed::Lockstep {
                 ratio,
+                trigger,
+                ft,
                 state_ready,
                 reference_event,
             } => {
-                if !k.is_multiple_of(*ratio) {
+                // the F/T sample of this cycle (the simulator publishes it with measurement k,
+                // before it notifies)
+                let mut sample = None;
+                if let Some(ft) = ft {
+                    let _ = ft.for_each(|s| {
+                        if s.header.sequence == k {
+                            sample = Some(s.sensor_sequence);
+                        }
+                    });
+                }
+                if !lockstep_cycle(*trigger, *ratio, k, sample) {
                     if let Ok(Some(r)) = references.latest() {
                         *reference = Some(r);
                     }
@@ -199,7 +227,12 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         })?;
     let cell = Cell::open(&plan.name, Process::Servo).on_bus(Process::Servo)?;
     let mut link = link::open(plan, &cell)?;
-    let feed = ReferenceFeed::open(link.pace(), sp.admittance_ratio, &cell)?;
+    let mut feed = ReferenceFeed::open(
+        link.pace(),
+        sp.admittance_ratio,
+        sp.admittance_trigger,
+        &cell,
+    )?;
     let mut references = cell.subscriber().on_bus(Process::Servo)?;
     let mut supervisor = cell
         .subscriber::<SupervisorCommand>()
