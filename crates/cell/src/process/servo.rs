@@ -333,6 +333,14 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
                 dx: DualQuat::from_array(&r.dx),
                 ddx: DualQuat::from_array(&r.ddx),
             };
+            // advanced from when it was computed to this measurement along its own dx_c and
+            // ddx_c, by its age (in lockstep whole servo periods), never beyond its horizon
+            // (docs/math.md, the reference's extrapolation)
+            let traj = if fresh {
+                traj.advanced_within(age_ns as f64 * 1e-9, r.valid_for_ns as f64 * 1e-9)
+            } else {
+                traj
+            };
             (traj, fresh)
         });
         let link_hold = m.link_hold();

@@ -190,7 +190,9 @@ mod tests {
             let third = m.jerk() * tau.powi(3) / 6.0;
             let bound = m.w * m.w * s_dp(&s).norm() * tau.powi(3) / 6.0;
             assert!(third <= bound * (1.0 + 1e-9));
-            eprintln!("tau {tau:e} s: translation off by {err:.3e} m, |dddp| tau^3/6 {third:.3e} m");
+            eprintln!(
+                "tau {tau:e} s: translation off by {err:.3e} m, |dddp| tau^3/6 {third:.3e} m"
+            );
             assert!(
                 err <= third * 1.01 + 1e-14,
                 "tau {tau}: {err} m beyond |dddp| tau^3/6 = {third} m"
@@ -198,7 +200,10 @@ mod tests {
             // ... and it is that term (the method is no better than second order), above the
             // rounding
             if tau >= 1e-3 {
-                assert!(err >= third * 0.99, "tau {tau}: {err} m, {third} m expected");
+                assert!(
+                    err >= third * 0.99,
+                    "tau {tau}: {err} m, {third} m expected"
+                );
             }
             // the velocity: first order, the twist still the screw's within |dddp| tau^2 / 2
             // (plus the translation's error times omega)
@@ -276,7 +281,10 @@ mod tests {
         let x = screw().pose(0.2);
         for (dx, ddx) in [
             // a derivative off the unit sphere (not tangent), and huge ones
-            (DualQuat::from_array(&[3.0, -1.0, 2.0, 0.5, 7.0, -3.0, 1.0, 9.0]), DualQuat::ZERO),
+            (
+                DualQuat::from_array(&[3.0, -1.0, 2.0, 0.5, 7.0, -3.0, 1.0, 9.0]),
+                DualQuat::ZERO,
+            ),
             (
                 DualQuat::from_array(&[0.0, 1e6, -1e6, 3e5, 0.0, 1e7, 2e6, -5e6]),
                 DualQuat::from_array(&[1e9, 1e9, -1e9, 0.0, 1e10, 0.0, 3e9, 1e9]),

@@ -19,10 +19,10 @@
 //! The sign of the state is kept continuous, so `x_c` never jumps.
 
 mod acim;
-mod advance;
 mod aclog;
 mod aclog_only;
 mod aclog_twist;
+mod advance;
 mod controller;
 pub mod free_body;
 mod law;
