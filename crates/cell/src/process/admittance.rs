@@ -139,7 +139,11 @@ impl StateFeed {
                         Gate::Wait { until_ns } => {
                             let left =
                                 std::time::Duration::from_nanos(until_ns.saturating_sub(now));
-                            let _ = ft_event.wait(left);
+                            if ft_event.wait(left).is_err() {
+                                // interrupted (a signal) or broken: no busy loop until the
+                                // silent cycle
+                                std::thread::sleep(left.min(std::time::Duration::from_millis(1)));
+                            }
                         }
                     }
                 }
