@@ -574,6 +574,8 @@ impl SensorFaults {
 /// Where the simulator's wrist sensor goes: the `FtSample` topic (and its arrival, the
 /// [`super::sensor::FT_EVENT`] event), or an RDT stream on `netft.sensor` as the Net F/T box
 /// serves it (the admittance's driver thread then publishes and notifies).
+// one value per process, made once
+#[allow(clippy::large_enum_variant)]
 pub enum SensorOut {
     /// The `FtSample` topic, and the event notified after each sample.
     Shm(bus::Publisher<FtSample>, bus::Notifier),
