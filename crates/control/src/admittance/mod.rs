@@ -22,6 +22,7 @@ mod acim;
 mod aclog;
 mod aclog_only;
 mod aclog_twist;
+mod advance;
 mod controller;
 pub mod free_body;
 mod law;
