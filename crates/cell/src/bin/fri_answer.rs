@@ -10,24 +10,31 @@
 //! reference, FRI in CMD), and then measures in alternating blocks of whole cycles:
 //!
 //! - servo blocks: each cycle's measurement to the servo's answer;
-//! - echo blocks: the cabinet's cycle goes on (a cabinet cannot pause), and half a cycle after
-//!   each measurement, when the servo is back in its `recv`, a datagram of the measurement's
-//!   size goes to the echo child, which sends back one of the answer's size. The echo child is
-//!   this program started again as `fri_answer echo`, with the servo's `[servo.rt]` settings
-//!   (SCHED_FIFO priority, CPU, memory lock) and the same CPU pinning: the servo process itself
-//!   cannot echo without a mode in the daemon that the daemon does not need, so the servo side
-//!   of the echo is a second process set up exactly like the servo. The cabinet side is the same
-//!   thread and the same loop for both.
+//! - echo blocks: at the cabinet's tick, before the measurement, a datagram of the
+//!   measurement's size goes to the echo child, which sends back one of the answer's size; the
+//!   cabinet's cycle then goes on as always (a cabinet cannot pause), the measurement going out
+//!   when the echo's answer came. The echo takes the measurement's place in time, so the servo
+//!   side's CPU has been idle as long before either wake-up (a VM's idle vCPU is slower to
+//!   wake). The echo child is this program started again as `fri_answer echo`, with the
+//!   servo's `[servo.rt]` settings (SCHED_FIFO priority, CPU, memory lock) and the same CPU
+//!   pinning, its socket used as the servo's (`recv_from`, sender checked, `send_to`): the servo
+//!   process itself cannot echo without a mode in the daemon that the daemon does not need, so
+//!   the servo side of the echo is a second process set up exactly like the servo. The cabinet
+//!   side is the same thread and the same loop for both.
 //!
-//! The servo's answers in the echo blocks are reported too (the echo child's effect on them).
-//! At the end the servo's own receive-to-answer histogram, from `servo/status`, shows the
-//! wire's share (send, loopback, the wake-ups on both sides, the FRI codec).
+//! The servo's answers in the echo blocks (right after the echo, its CPU just awake) are
+//! reported too. At the end the servo's own receive-to-answer histogram, from `servo/status`,
+//! and the echo child's own receive-to-send show the wire's share (send, loopback, the
+//! wake-ups on both sides). The servo's probe build (`tools/bench/servo_probes.patch`) puts its
+//! receive and send times into its answers: the exchange is then split into out (sent to
+//! `recv` returned), the servo's work, and back, for the servo and the echo alike.
 //!
 //! Usage:
 //!
 //! ```text
 //! fri_answer [--config FILE] [--cycles N] [--block N] [--servo-cpu C] [--cabinet-cpu C]
 //!            [--others-cpu C] [--cabinet-priority P] [--track-timeout S] [--log FILTER]
+//!            [--keep-ports]
 //! ```
 //!
 //! `--cycles`: samples per condition (default 30 000, 60 s at 1 kHz); `--block`: cycles per
@@ -35,7 +42,10 @@
 //! from the thread that starts them), `--others-cpu` the supervisor's and the admittance's,
 //! `--cabinet-cpu` the cabinet loop's; `--cabinet-priority`: the cabinet loop's SCHED_FIFO
 //! priority (default 85, as the KRC stand-in of issue 16); `--track-timeout`: how long the cell
-//! may take to start commanding (default 30 s). The configuration must use FRI (`cell.link =
+//! may take to start commanding (default 30 s). The cell runs on a copy of the configuration,
+//! written beside it (`.fri_answer-PID.toml`, removed at the end), with the FRI and Net F/T ports
+//! moved to free ones, so that another cell on the machine cannot take them; `--keep-ports`
+//! runs on the configuration as it is. The configuration must use FRI (`cell.link =
 //! "fri"`) and have a `[sim]` table (the simulated arm); the shipped `config/cell.toml` does.
 //! Build both binaries first: `cargo build --release -p cell --bin dqcell --bin fri_answer`.
 //!
@@ -72,6 +82,7 @@ struct BenchArgs {
     cabinet_priority: u8,
     track_timeout: Duration,
     log: Option<String>,
+    keep_ports: bool,
 }
 
 struct EchoArgs {
@@ -89,11 +100,34 @@ enum Failure {
 
 const USAGE: &str = "usage: fri_answer [--config FILE] [--cycles N] [--block N] [--servo-cpu C] \
                      [--cabinet-cpu C] [--others-cpu C] [--cabinet-priority P] \
-                     [--track-timeout S] [--log FILTER]";
+                     [--track-timeout S] [--log FILTER] [--keep-ports]";
+
+const HELP: &str = "The servo's FRI answer latency against this program as the cabinet, beside a \
+bare UDP echo from a child set up like the servo, in alternating blocks of one run.
+
+  --config FILE          the cell (default config/cell.toml): cell.link = \"fri\", a [sim] table
+  --cycles N             exchanges per condition (default 30000)
+  --block N              cycles per block (default 500)
+  --servo-cpu C          the CPU of the servo and of the echo child
+  --others-cpu C         the CPU of the supervisor and the admittance
+  --cabinet-cpu C        the CPU of the cabinet loop
+  --cabinet-priority P   the cabinet loop's SCHED_FIFO priority (default 85)
+  --track-timeout S      how long the cell may take to command (default 30 s)
+  --log FILTER           the cell's log filter (as dqcell --log)
+  --keep-ports           the configuration's FRI and Net F/T ports (default: a copy of the
+                         configuration beside it with free ports, so that other cells on the
+                         machine cannot collide with the benchmark's)
+
+Build first: cargo build --release -p cell --bin dqcell --bin fri_answer.
+Exit status: 0 measured, 1 the cell or the measurement failed, 2 bad arguments or configuration.";
 
 fn main() -> ExitCode {
     let mode = match parse_args(std::env::args().skip(1).collect()) {
         Ok(m) => m,
+        Err(e) if e == "help" => {
+            println!("{USAGE}\n\n{HELP}");
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
             eprintln!("fri_answer: {e}");
             eprintln!("{USAGE}");
@@ -180,6 +214,7 @@ fn parse_args(args: Vec<String>) -> Result<Mode, String> {
         cabinet_priority: 85,
         track_timeout: Duration::from_secs(30),
         log: None,
+        keep_ports: false,
     };
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or_else(|| format!("{a}: a value is missing"));
@@ -203,6 +238,7 @@ fn parse_args(args: Vec<String>) -> Result<Mode, String> {
                 b.track_timeout = Duration::from_secs_f64(s);
             }
             "--log" => b.log = Some(value()?),
+            "--keep-ports" => b.keep_ports = true,
             "-h" | "--help" => return Err("help".into()),
             _ => return Err(format!("{a}: not an argument of fri_answer")),
         }
@@ -585,9 +621,8 @@ fn run_cabinet(setup: CabinetSetup, shared: &Shared) -> Result<Measured, String>
         block,
     } = setup;
     let period_ns = plan.servo.period_ns;
-    let half_ns = period_ns / 2;
     let applied = rt::prepare(&rt::LoopConfig {
-        period_ns: half_ns,
+        period_ns,
         priority: Some(priority),
         cpu,
         lock_memory: true,
@@ -631,11 +666,11 @@ fn run_cabinet(setup: CabinetSetup, shared: &Shared) -> Result<Measured, String>
     };
     let mut beat = Beat::new(&cell, Process::Sim).map_err(|e| format!("cabinet: {e}"))?;
     beat.send(Heartbeat::READY, bus::CycleStats::default(), true);
-    // the waits: in a servo block the answer may come until shortly before the next
-    // measurement; in an echo block until shortly before the echo's half of the cycle
-    let fri_limit_ns = period_ns - period_ns / 10;
-    let fri_limit_echo_ns = half_ns - half_ns / 10;
-    let echo_limit_ns = half_ns - half_ns / 10;
+    // the waits: the echo up to 40 % of the cycle; the answer until shortly before the next
+    // tick (a tenth of the cycle before it, half of it when the echo went first)
+    let echo_limit_ns = period_ns * 4 / 10;
+    let fri_limit_ns = period_ns * 9 / 10;
+    let fri_limit_echo_ns = period_ns / 2;
     echo.set_read_timeout(Some(Duration::from_nanos(echo_limit_ns)))
         .map_err(io_err("cabinet: echo socket"))?;
     let mut fri_timeout = 0u64;
@@ -651,54 +686,16 @@ fn run_cabinet(setup: CabinetSetup, shared: &Shared) -> Result<Measured, String>
         end_state: (fri::FriState::Mon, fri::Quality::Unacceptable),
         applied: applied.to_string(),
     };
-    let mut lp = rt::PeriodicLoop::new(half_ns).map_err(|e| format!("cabinet: {e:?}"))?;
-    let first = lp.next_deadline_ns();
+    let mut lp = rt::PeriodicLoop::new(period_ns).map_err(|e| format!("cabinet: {e:?}"))?;
     let mut tx = [0u8; MEASUREMENT_SIZE];
     let mut rx = [0u8; 2048];
     let mut echo_tx = [0u8; MEASUREMENT_SIZE];
     let mut k = 0u64;
     let mut drain = false;
     let mut measuring: Option<u64> = None;
-    let mut echo_block = false;
     let mut last_state = None;
     while !shared.stop.load(Ordering::Relaxed) {
         let wake = lp.wait();
-        let slot = (wake.deadline_ns.saturating_sub(first) / half_ns) % 2;
-        let recording = measuring.is_some() && !shared.done.load(Ordering::Relaxed);
-        if slot == 1 {
-            // the echo's half of the cycle
-            if recording && echo_block {
-                let seq = k.to_le_bytes();
-                echo_tx[..8].copy_from_slice(&seq);
-                let t0 = bus::monotonic_ns();
-                let mut marks = [0u64; 3];
-                let got = match echo.send(&echo_tx) {
-                    Ok(_) => receive_answer(&echo, &mut rx, t0, echo_limit_ns, |b, _| {
-                        let ours = b.len() == COMMAND_SIZE && b[..8] == seq;
-                        if ours {
-                            for (i, v) in marks.iter_mut().enumerate() {
-                                let mut w = [0u8; 8];
-                                w.copy_from_slice(&b[8 + 8 * i..16 + 8 * i]);
-                                *v = u64::from_le_bytes(w);
-                            }
-                        }
-                        ours
-                    }),
-                    Err(_) => None,
-                };
-                if marks[0] > 0 {
-                    m.echo_own.record(marks[0]);
-                }
-                if let Some(rtt) = got {
-                    m.echo_split.record(t0, rtt, marks[1], marks[2]);
-                }
-                m.echo.push(got);
-                shared.echo_n.store(m.echo.len() as u64, Ordering::Relaxed);
-            }
-            lp.cycle_done();
-            continue;
-        }
-        // the measurement's half: the cabinet's cycle
         if drain {
             // an answer that came after the last wait is still in time for this tick
             let now = bus::monotonic_ns();
@@ -715,7 +712,40 @@ fn run_cabinet(setup: CabinetSetup, shared: &Shared) -> Result<Measured, String>
             measuring = Some(k);
             m.stats.0 = *cab.stats();
         }
-        echo_block = measuring.is_some_and(|k0| ((k - k0) / block as u64) % 2 == 1);
+        let recording = measuring.is_some() && !shared.done.load(Ordering::Relaxed);
+        let echo_block =
+            recording && measuring.is_some_and(|k0| ((k - k0) / block as u64) % 2 == 1);
+        if echo_block {
+            // the echo first, at the tick, where the measurement goes in the servo blocks: the
+            // servo side's CPU has been as long without work as it is before a measurement
+            let seq = k.to_le_bytes();
+            echo_tx[..8].copy_from_slice(&seq);
+            let mut marks = [0u64; 3];
+            let t0 = bus::monotonic_ns();
+            let got = match echo.send(&echo_tx) {
+                Ok(_) => receive_answer(&echo, &mut rx, t0, echo_limit_ns, |b, _| {
+                    let ours = b.len() == COMMAND_SIZE && b[..8] == seq;
+                    if ours {
+                        for (i, v) in marks.iter_mut().enumerate() {
+                            let mut w = [0u8; 8];
+                            w.copy_from_slice(&b[8 + 8 * i..16 + 8 * i]);
+                            *v = u64::from_le_bytes(w);
+                        }
+                    }
+                    ours
+                }),
+                Err(_) => None,
+            };
+            m.echo.push(got);
+            if marks[0] > 0 {
+                m.echo_own.record(marks[0]);
+            }
+            if let Some(rtt) = got {
+                m.echo_split.record(t0, rtt, marks[1], marks[2]);
+            }
+            shared.echo_n.store(m.echo.len() as u64, Ordering::Relaxed);
+        }
+        // the cabinet's cycle
         let limit_ns = if echo_block {
             fri_limit_echo_ns
         } else {
@@ -744,12 +774,12 @@ fn run_cabinet(setup: CabinetSetup, shared: &Shared) -> Result<Measured, String>
             }),
             Err(_) => None,
         };
+        drain = got.is_none();
         if let Some(rtt) = got
             && marks.0 > 0
         {
             m.servo_split.record(t0, rtt, marks.0, marks.1);
         }
-        drain = got.is_none();
         if recording {
             m.lateness.record(wake.lateness_ns);
             if echo_block {
@@ -863,16 +893,84 @@ fn describe(s: Option<&ServoStatus>, c: Option<&CellStatus>) -> String {
     format!("{servo}; {cell}")
 }
 
+/// The configuration with fresh ports: a copy beside the original (its relative paths stay
+/// valid), removed when dropped.
+struct TempConfig {
+    path: String,
+}
+
+impl Drop for TempConfig {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// A free UDP port on `addr`'s address (bound and released: another program could take it
+/// before the cell binds it, which the cell then reports).
+fn free_port(addr: SocketAddr) -> Result<SocketAddr, String> {
+    let s = UdpSocket::bind(SocketAddr::new(addr.ip(), 0))
+        .map_err(|e| format!("no free port on {}: {e}", addr.ip()))?;
+    s.local_addr().map_err(|e| e.to_string())
+}
+
+/// `config`'s text with `[fri]` `local`, `cabinet` and `[netft]` `local`, `sensor` moved to
+/// free ports on the same addresses, written beside `config`: other cells on this machine
+/// (the shipped configuration's ports are fixed) cannot collide with the benchmark's.
+fn with_fresh_ports(config: &str, plan: &Plan) -> Result<TempConfig, Failure> {
+    let text =
+        std::fs::read_to_string(config).map_err(|e| Failure::Input(format!("{config}: {e}")))?;
+    let mut table: toml::Table = text
+        .parse()
+        .map_err(|e| Failure::Input(format!("{config}: {e}")))?;
+    let mut set = |t: &str, key: &str, addr: SocketAddr| -> Result<(), Failure> {
+        let fresh = free_port(addr).map_err(Failure::Runtime)?;
+        if let Some(toml::Value::Table(tab)) = table.get_mut(t) {
+            tab.insert(key.into(), toml::Value::String(fresh.to_string()));
+        }
+        Ok(())
+    };
+    if let RobotLinkPlan::Fri(f) = plan.robot {
+        set("fri", "local", f.local)?;
+        set("fri", "cabinet", f.cabinet)?;
+    }
+    if let cell::plan::SensorPlan::Netft(n) = plan.sensor {
+        set("netft", "local", n.local)?;
+        set("netft", "sensor", n.sensor)?;
+    }
+    let out = toml::to_string(&table).map_err(|e| Failure::Runtime(e.to_string()))?;
+    let dir = std::path::Path::new(config)
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let path = dir
+        .join(format!(".fri_answer-{}.toml", std::process::id()))
+        .to_string_lossy()
+        .into_owned();
+    std::fs::write(&path, out).map_err(|e| {
+        Failure::Runtime(format!(
+            "{path}: {e} (the benchmark writes its copy of the configuration, with fresh ports, \
+             beside it; --keep-ports uses the configuration's own)"
+        ))
+    })?;
+    Ok(TempConfig { path })
+}
+
 fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
     let name = format!("friansw-{}", std::process::id());
-    let plan = Plan::load(
-        &args.config,
-        &Overrides {
-            cell: Some(name.clone()),
-            ..Overrides::default()
-        },
-    )
-    .map_err(|e| Failure::Input(e.to_string()))?;
+    let overrides = Overrides {
+        cell: Some(name.clone()),
+        ..Overrides::default()
+    };
+    let plan = Plan::load(&args.config, &overrides).map_err(|e| Failure::Input(e.to_string()))?;
+    let temp = if args.keep_ports {
+        None
+    } else {
+        Some(with_fresh_ports(&args.config, &plan)?)
+    };
+    let config = temp
+        .as_ref()
+        .map_or(args.config.as_str(), |t| t.path.as_str());
+    let plan = Plan::load(config, &overrides).map_err(|e| Failure::Input(e.to_string()))?;
     let RobotLinkPlan::Fri(fri_plan) = plan.robot else {
         return Err(Failure::Input(format!(
             "{}: cell.link is not \"fri\": the benchmark plays the FRI cabinet",
@@ -896,6 +994,22 @@ fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
         )));
     }
     let servo_cpu = args.servo_cpu.or(servo_rt.cpu);
+    let allowed = rt::allowed_cpus();
+    for (flag, cpu) in [
+        ("--servo-cpu", servo_cpu),
+        ("--cabinet-cpu", args.cabinet_cpu),
+        ("--others-cpu", args.others_cpu),
+    ] {
+        if let Some(c) = cpu
+            && !allowed.contains(c)
+        {
+            let list: Vec<String> = allowed.iter().map(|c| c.to_string()).collect();
+            return Err(Failure::Input(format!(
+                "{flag} {c}: not a CPU this process may use ({})",
+                list.join(", ")
+            )));
+        }
+    }
     let exe = cell::launcher::dqcell_executable().map_err(|e| Failure::Input(e.to_string()))?;
     let me = std::env::current_exe().map_err(|e| Failure::Runtime(e.to_string()))?;
     bus::iceoryx2::prelude::set_log_level_from_env_or(bus::iceoryx2::prelude::LogLevel::Error);
@@ -912,7 +1026,7 @@ fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
     };
     let role = |r: &str| {
         let mut c = Command::new(&exe);
-        c.arg(r).arg("--config").arg(&args.config);
+        c.arg(r).arg("--config").arg(config);
         c.args(["--cell", &name]);
         if let Some(l) = &args.log {
             c.args(["--log", l]);
@@ -994,8 +1108,9 @@ fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
         Failure::Runtime(m)
     };
     eprintln!(
-        "fri_answer: cell \"{name}\" from {}; waiting for the servo to command ...",
-        args.config
+        "fri_answer: cell \"{name}\" from {} (FRI: servo {}, cabinet {}); waiting for the servo \
+         to command ...",
+        args.config, fri_plan.local, fri_plan.cabinet
     );
     loop {
         std::thread::sleep(Duration::from_millis(20));
@@ -1146,7 +1261,7 @@ fn report(
     println!("{}", row("bare UDP echo (916 B -> 376 B)", &m.echo));
     println!(
         "{}",
-        row("servo's answer, in the echo blocks", &m.servo_in_echo)
+        row("servo's answer right after the echo", &m.servo_in_echo)
     );
     let pick = |s: &Samples| {
         [
@@ -1167,6 +1282,17 @@ fn report(
         ratio(a[2], b[2]),
         ratio(a[3], b[3])
     );
+    let c = pick(&m.servo_in_echo);
+    println!(
+        "{:<44} {:>7} {:>6} {} {} {} {}",
+        "ratio servo right after the echo / echo",
+        "",
+        "",
+        ratio(c[0], b[0]),
+        ratio(c[1], b[1]),
+        ratio(c[2], b[2]),
+        ratio(c[3], b[3])
+    );
     let goal = match (a[0], b[0]) {
         (Some(x), Some(y)) if y > 0 => {
             if x as f64 <= 1.5 * y as f64 {
@@ -1179,8 +1305,10 @@ fn report(
     };
     println!("goal: the servo's p50 within 1.5x of the echo's: {goal}");
     println!(
-        "waits (\">limit\": no answer within): servo {:.0} us, servo in echo blocks and echo {:.0} us",
+        "waits (\">limit\": no answer within): servo {:.0} us, right after the echo {:.0} us, \
+         echo {:.0} us",
         m.servo.limit_ns as f64 * 1e-3,
+        m.servo_in_echo.limit_ns as f64 * 1e-3,
         m.echo.limit_ns as f64 * 1e-3
     );
     if let Some(s) = at_end {
