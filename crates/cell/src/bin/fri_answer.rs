@@ -1100,7 +1100,8 @@ fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
     let mut tracking_since: Option<Instant> = None;
     let mut at_start: Option<ServoStatus> = None;
     let mut last_progress = Instant::now();
-    let mut holds_seen = 0u64;
+    // status messages not tracking during the measurement, by reason (`ServoStatus::hold`)
+    let mut holds_seen = [0u64; 16];
     let mut scheduling_shown = false;
     let fail = |kids: &mut Kids, shared: &Shared, m: String| {
         shared.stop.store(true, Ordering::Relaxed);
@@ -1133,7 +1134,7 @@ fn run_bench(args: &BenchArgs) -> Result<(), Failure> {
         }
         let _ = statuses.for_each(|s| {
             if at_start.is_some() && s.hold != ServoStatus::TRACKING {
-                holds_seen += 1;
+                holds_seen[(s.hold as usize).min(15)] += 1;
             }
             last = Some(*s);
         });
@@ -1233,7 +1234,7 @@ fn report(
     mut m: Measured,
     at_start: Option<ServoStatus>,
     at_end: Option<ServoStatus>,
-    holds_seen: u64,
+    holds_seen: [u64; 16],
     servo_sched: &str,
     echo_sched: &str,
 ) {
@@ -1329,15 +1330,25 @@ fn report(
         }
         let d =
             |f: fn(&ServoStatus) -> u64| at_start.map_or(f(&s), |a| f(&s).saturating_sub(f(&a)));
+        let held: Vec<String> = holds_seen
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(h, n)| format!("{n} {}", hold_name(h as u32)))
+            .collect();
         println!(
             "servo during the measurement: {answered} answered, {} drops to MON, {} re-arms, {} \
-             missing, {} late, {} refused; {} status messages not tracking",
+             missing, {} late, {} refused; status messages not tracking: {}",
             d(|s| s.drops),
             d(|s| s.rearms),
             d(|s| s.missing),
             d(|s| s.late),
             d(|s| s.refused),
-            holds_seen
+            if held.is_empty() {
+                "none".to_string()
+            } else {
+                held.join(", ")
+            }
         );
     }
     let e = m.echo_own.percentiles();
