@@ -1403,3 +1403,100 @@ fn report(
         m.lateness.max_ns() as f64 * 1e-3
     );
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::panic)]
+
+    use super::*;
+
+    fn args(a: &[&str]) -> Result<Mode, String> {
+        parse_args(a.iter().map(|s| s.to_string()).collect())
+    }
+
+    #[test]
+    fn arguments_are_checked() {
+        let Ok(Mode::Bench(b)) = args(&[]) else {
+            panic!("the defaults")
+        };
+        assert_eq!((b.cycles, b.block, b.cabinet_priority), (30_000, 500, 85));
+        assert!(!b.keep_ports && b.servo_cpu.is_none());
+        let Ok(Mode::Bench(b)) = args(&["--cycles", "1000", "--servo-cpu", "1", "--keep-ports"])
+        else {
+            panic!("valid arguments")
+        };
+        assert_eq!((b.cycles, b.servo_cpu, b.keep_ports), (1000, Some(1), true));
+        for bad in [
+            &["--cycles", "10"][..],
+            &["--cycles", "many"],
+            &["--block", "0"],
+            &["--cabinet-priority", "100"],
+            &["--servo-cpu", "-1"],
+            &["--track-timeout", "0"],
+            &["--cycles"],
+            &["--what"],
+            &["echo"],
+            &["echo", "--peer", "nowhere"],
+        ] {
+            assert!(args(bad).is_err(), "{bad:?} accepted");
+        }
+        let Ok(Mode::Echo(e)) = args(&["echo", "--peer", "127.0.0.1:9", "--priority", "80"]) else {
+            panic!("the echo child's arguments")
+        };
+        assert_eq!((e.peer.port(), e.priority), (9, Some(80)));
+    }
+
+    #[test]
+    fn percentiles_rank_the_unanswered_last() {
+        let mut s = Samples::with_capacity(100, 900_000);
+        for v in 1..=98u64 {
+            s.push(Some(v * 1000));
+        }
+        s.push(None);
+        s.push(None);
+        s.sort();
+        assert_eq!(s.len(), 100);
+        assert_eq!(s.percentile(0.5), Some(50_000));
+        assert_eq!(s.percentile(0.98), Some(98_000));
+        // the 99th percentile falls among the two that never came
+        assert_eq!(s.percentile(0.99), None);
+        assert_eq!(s.max(), None);
+        let mut all = Samples::with_capacity(4, 1);
+        for v in [4, 1, 3, 2] {
+            all.push(Some(v));
+        }
+        all.sort();
+        assert_eq!((all.percentile(0.5), all.max()), (Some(2), Some(4)));
+    }
+
+    #[test]
+    fn an_exchange_splits_in_three_when_its_marks_are_in_order() {
+        let mut s = Split::default();
+        s.record(1000, 100, 1030, 1060);
+        assert_eq!(
+            (s.out.max_ns(), s.work.max_ns(), s.back.max_ns()),
+            (30, 30, 40)
+        );
+        // marks outside the exchange (another clock, the daemon's zeros) are left out
+        s.record(1000, 100, 0, 0);
+        s.record(1000, 100, 1090, 1200);
+        assert_eq!(s.out.count(), 1);
+    }
+
+    #[test]
+    fn the_probe_marks_come_from_the_answers_krl_integers() {
+        let mut c = fri::CommandDatagram::default();
+        let (rx, tx) = (0x0000_0012_3456_789a_u64, 0x0000_0012_3456_9999_u64);
+        c.krl.ints[12] = rx as u32 as i32;
+        c.krl.ints[13] = (rx >> 32) as u32 as i32;
+        c.krl.ints[14] = tx as u32 as i32;
+        c.krl.ints[15] = (tx >> 32) as u32 as i32;
+        let mut buf = [0u8; COMMAND_SIZE];
+        c.encode(&mut buf).unwrap();
+        assert_eq!(probe_marks(&buf), (rx, tx));
+        // where the probe build writes them: bytes 120..136
+        assert_eq!(&buf[120..128], &rx.to_le_bytes());
+        assert_eq!(&buf[128..136], &tx.to_le_bytes());
+        assert_eq!(probe_marks(&buf[..10]), (0, 0));
+    }
+}
