@@ -64,7 +64,11 @@ fn the_admittance_trigger_is_the_sensor_by_default_and_a_wrong_one_is_refused_at
     let c = CellConfig::parse(&path, &text).unwrap();
     assert_eq!(c.admittance.trigger, AdmittanceTrigger::Sensor);
     let c = CellConfig::parse(&path, &text.replace("trigger = \"sensor\"\n", "")).unwrap();
-    assert_eq!(c.admittance.trigger, AdmittanceTrigger::Sensor, "the default");
+    assert_eq!(
+        c.admittance.trigger,
+        AdmittanceTrigger::Sensor,
+        "the default"
+    );
     let c = CellConfig::parse(
         &path,
         &text.replace("trigger = \"sensor\"", "trigger = \"timer\""),

@@ -467,7 +467,7 @@ fn measure(
             let stamp = c.reference_stamp_ns;
             // every sample this command is the first to follow
             if let Some(&w) = ref_wrench.get(&stamp) {
-                let from = taken.map_or(w, |t| t + 1);
+                let from = taken.map_or(w, |t| t.saturating_add(1));
                 if taken.is_none_or(|t| w > t) {
                     for seq in from.max(w.saturating_sub(64))..=w {
                         if let Some(t) = ft_stamp.get(&seq) {
