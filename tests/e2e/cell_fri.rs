@@ -13,53 +13,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bus::{Cell, CompliantReference, JointCommand, JointMeasurement, Process, RobotState, SimPush};
-use e2e::{dqcell, free_ports, interrupt_and_wait, pose, repo, with_ports};
-
-/// The shipped configuration (FRI and RDT on loopback), under its own name and ports, with no
-/// sensor noise, deadband or filter, so that the static deflection is f / K.
-fn config(name: &str, ports: [u16; 4]) -> PathBuf {
-    let cfg = repo().join("config");
-    let text = with_ports(
-        &std::fs::read_to_string(cfg.join("cell.toml")).unwrap(),
-        ports,
-    )
-    .replace("name = \"lwr\"", &format!("name = \"{name}\""))
-    // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
-    .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
-    .replace(
-        "robot = \"robots/lwr4plus.toml\"",
-        &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
-    )
-    .replace("tool_mass = 0.3", "tool_mass = 0.0")
-    .replace(
-        "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
-        "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-    )
-    .replace(
-        "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
-        "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-    );
-    assert!(text.contains("link = \"fri\"") && text.contains("sensor = \"netft\""));
-    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
-        .unwrap()
-        .replace("force = 0.3", "force = 0.0")
-        .replace("force_edge = 0.3", "force_edge = 0.0")
-        .replace("moment = 0.02", "moment = 0.0")
-        .replace("moment_edge = 0.02", "moment_edge = 0.0")
-        .replace("kind = \"butterworth2\"", "kind = \"none\"")
-        .replace("cutoff_hz = 30.0", "");
-    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
-    std::fs::create_dir_all(&dir).unwrap();
-    let wpath = dir.join("wrench.toml");
-    std::fs::write(&wpath, wrench).unwrap();
-    let text = text.replace(
-        "wrench = \"wrench/lwr4plus_sim.toml\"",
-        &format!("wrench = \"{}\"", wpath.display()),
-    );
-    let path = dir.join("cell.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
+use e2e::{dqcell, free_ports, fri_config, interrupt_and_wait, pose};
 
 struct Processes(Vec<(&'static str, Child)>, String, PathBuf);
 
@@ -222,7 +176,7 @@ impl Watch {
 fn over_fri_and_rdt_a_push_deflects_x_c_by_f_over_k_and_foreign_datagrams_are_ignored() {
     let name = format!("e2e-fri-{}", std::process::id());
     let ports = free_ports();
-    let cfg = config(&name, ports);
+    let cfg = fri_config(&name, ports);
     let mut p = Processes::start(&cfg, &name);
     let mut w = Watch::open(&name);
     w.until("the cell tracking over FRI", Duration::from_secs(60), |w| {

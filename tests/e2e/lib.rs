@@ -62,6 +62,60 @@ pub fn interrupt_and_wait<'a>(children: impl IntoIterator<Item = &'a mut Child>,
     }
 }
 
+/// The shipped Mini45 wrench file with no deadband and no filter, written into this test's own
+/// folder (`dqcell-e2e-<name>` in the temporary directory): `(folder, file)`.
+pub fn quiet_wrench(name: &str) -> (PathBuf, PathBuf) {
+    let cfg = repo().join("config");
+    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
+        .unwrap()
+        .replace("force = 0.3", "force = 0.0")
+        .replace("force_edge = 0.3", "force_edge = 0.0")
+        .replace("moment = 0.02", "moment = 0.0")
+        .replace("moment_edge = 0.02", "moment_edge = 0.0")
+        .replace("kind = \"butterworth2\"", "kind = \"none\"")
+        .replace("cutoff_hz = 30.0", "");
+    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let wpath = dir.join("wrench.toml");
+    std::fs::write(&wpath, wrench).unwrap();
+    (dir, wpath)
+}
+
+/// The shipped configuration (FRI and RDT on loopback), under its own name and `ports`, with no
+/// sensor noise, deadband or filter, so that the static deflection is f / K.
+pub fn fri_config(name: &str, ports: [u16; 4]) -> PathBuf {
+    let cfg = repo().join("config");
+    let text = with_ports(
+        &std::fs::read_to_string(cfg.join("cell.toml")).unwrap(),
+        ports,
+    )
+    .replace("name = \"lwr\"", &format!("name = \"{name}\""))
+    // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
+    .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
+    .replace(
+        "robot = \"robots/lwr4plus.toml\"",
+        &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
+    )
+    .replace("tool_mass = 0.3", "tool_mass = 0.0")
+    .replace(
+        "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
+        "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    )
+    .replace(
+        "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
+        "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
+    );
+    assert!(text.contains("link = \"fri\"") && text.contains("sensor = \"netft\""));
+    let (dir, wpath) = quiet_wrench(name);
+    let text = text.replace(
+        "wrench = \"wrench/lwr4plus_sim.toml\"",
+        &format!("wrench = \"{}\"", wpath.display()),
+    );
+    let path = dir.join("cell.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
 /// A configuration for this test: the shipped one, in lockstep over shared memory, under its own cell name, with
 /// a short reference horizon and no deadband or noise, so that numbers are exact.
 pub fn config(name: &str) -> PathBuf {
@@ -97,19 +151,7 @@ pub fn config(name: &str) -> PathBuf {
             "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
             "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
         );
-    // the Mini45 file with no deadband and no filter
-    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
-        .unwrap()
-        .replace("force = 0.3", "force = 0.0")
-        .replace("force_edge = 0.3", "force_edge = 0.0")
-        .replace("moment = 0.02", "moment = 0.0")
-        .replace("moment_edge = 0.02", "moment_edge = 0.0")
-        .replace("kind = \"butterworth2\"", "kind = \"none\"")
-        .replace("cutoff_hz = 30.0", "");
-    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
-    std::fs::create_dir_all(&dir).unwrap();
-    let wpath = dir.join("wrench.toml");
-    std::fs::write(&wpath, wrench).unwrap();
+    let (dir, wpath) = quiet_wrench(name);
     let text = text.replace(
         &format!(
             "wrench = \"{}\"",

@@ -21,7 +21,7 @@ use bus::{
     AdmittanceEnergy, Cell, CellStatus, CompliantReference, JointCommand, Process, RobotState,
     ServoStatus, SimFault, SimPush,
 };
-use e2e::{Processes, free_ports, pose, repo, unique, with_ports};
+use e2e::{Processes, free_ports, fri_config, pose, unique};
 
 /// The servo's clamps in the shipped configuration: joint speed (rad/s), acceleration
 /// (rad/s^2), and its period (s).
@@ -31,52 +31,6 @@ const DT: f64 = 1e-3;
 /// The push (N along x) and the stiffness (N/m): f / K = 5 cm.
 const PUSH_N: f64 = 10.0;
 const K_P: f64 = 200.0;
-
-/// The shipped configuration (FRI and RDT on loopback), under its own name and ports, with no
-/// sensor noise, deadband or filter (as `cell_fri.rs`).
-fn fri_config(name: &str, ports: [u16; 4]) -> PathBuf {
-    let cfg = repo().join("config");
-    let text = with_ports(
-        &std::fs::read_to_string(cfg.join("cell.toml")).unwrap(),
-        ports,
-    )
-    .replace("name = \"lwr\"", &format!("name = \"{name}\""))
-    // a loaded test machine: topics count as stale after 0.5 s here (0.1 s shipped)
-    .replace("[supervisor]\n", "[supervisor]\ntopic_deadline_s = 0.5\n")
-    .replace(
-        "robot = \"robots/lwr4plus.toml\"",
-        &format!("robot = \"{}\"", cfg.join("robots/lwr4plus.toml").display()),
-    )
-    .replace("tool_mass = 0.3", "tool_mass = 0.0")
-    .replace(
-        "noise_std = [0.05, 0.05, 0.05, 0.002, 0.002, 0.002]",
-        "noise_std = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-    )
-    .replace(
-        "resolution = [0.0625, 0.0625, 0.0625, 0.00133, 0.00133, 0.00133]",
-        "resolution = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]",
-    );
-    assert!(text.contains("link = \"fri\"") && text.contains("sensor = \"netft\""));
-    let wrench = std::fs::read_to_string(cfg.join("wrench/lwr4plus_mini45.toml"))
-        .unwrap()
-        .replace("force = 0.3", "force = 0.0")
-        .replace("force_edge = 0.3", "force_edge = 0.0")
-        .replace("moment = 0.02", "moment = 0.0")
-        .replace("moment_edge = 0.02", "moment_edge = 0.0")
-        .replace("kind = \"butterworth2\"", "kind = \"none\"")
-        .replace("cutoff_hz = 30.0", "");
-    let dir = std::env::temp_dir().join(format!("dqcell-e2e-{name}"));
-    std::fs::create_dir_all(&dir).unwrap();
-    let wpath = dir.join("wrench.toml");
-    std::fs::write(&wpath, wrench).unwrap();
-    let text = text.replace(
-        "wrench = \"wrench/lwr4plus_sim.toml\"",
-        &format!("wrench = \"{}\"", wpath.display()),
-    );
-    let path = dir.join("cell.toml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
 
 /// `target/<profile>/cellctl`, beside this test's own executable, started on `args` with its
 /// output piped.
