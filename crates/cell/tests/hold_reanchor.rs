@@ -11,7 +11,7 @@
 //!   smooth (no re-anchor: it follows the slowing goal within the bounds of the stopped arm).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
 
-use cell::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw, REANCHOR_DISTANCE_M};
+use cell::admittance::{AdmittanceCore, AdmittanceCycle, REANCHOR_DISTANCE_M};
 use cell::servo::{InnerLoop, ServoCore, ServoInput, ServoMode};
 use cell::sim_robot::SimRobot;
 use dq::{PureDualQuat, UnitDualQuat, Vec3};
@@ -21,24 +21,7 @@ use sim::{Environment, FtSensorParams};
 use wrench::{RawSample, WrenchConfig, WrenchParams, WrenchPipeline};
 
 mod common;
-use common::lwr;
-
-const Q0: [f64; 7] = [
-    0.0,
-    0.5,
-    core::f64::consts::FRAC_PI_2,
-    -core::f64::consts::FRAC_PI_2,
-    0.0,
-    0.6,
-    0.0,
-];
-
-const LAW: AdmittanceLaw = AdmittanceLaw::Aclog {
-    inertia: [1.5; 6],
-    damping: [10.0, 10.0, 10.0, 150.0, 150.0, 150.0],
-    stiffness_rotation: [10.0; 3],
-    stiffness_translation: [200.0; 3],
-};
+use common::{LAW, Q0, lwr};
 
 const DT: f64 = 1e-3;
 const SPEED_LIMIT: f64 = 0.2;

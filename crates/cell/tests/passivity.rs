@@ -8,17 +8,7 @@ use cell::admittance::{AdmittanceCore, AdmittanceCycle, AdmittanceLaw};
 use wrench::{RawSample, WrenchConfig, WrenchParams, WrenchPipeline};
 
 mod common;
-use common::lwr;
-
-const Q0: [f64; 7] = [
-    0.0,
-    0.5,
-    core::f64::consts::FRAC_PI_2,
-    -core::f64::consts::FRAC_PI_2,
-    0.0,
-    0.6,
-    0.0,
-];
+use common::{Q0, lwr};
 
 fn aclog(k_p: f64) -> AdmittanceLaw {
     AdmittanceLaw::Aclog {
