@@ -52,7 +52,7 @@ pub use error::{
 pub use messages::{
     AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
     Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
-    Process, RobotState, STATUS_TEXT_LEN, ServoStatus, SimFault, SimPush, SupervisorCommand,
+    Process, RobotState, STATUS_TEXT_LEN, ServoStatus, SimFault, SimPush, SupervisorCommand, Wire,
     WrenchState,
 };
 pub use topic::{

@@ -45,12 +45,35 @@ pub trait Layout: Sized {
     const SIZES: &'static [usize];
 }
 
+/// A message as bytes off the host (the Zenoh gateway's native view, `crates/remote`): the
+/// fields in declaration order, each little-endian, no padding. On a little-endian host (the
+/// cell runs on x86_64 and aarch64) these are exactly the bytes of the message in shared memory
+/// (the `wire_bytes_are_the_memory_bytes` test), without reading memory as bytes.
+pub trait Wire: Sized {
+    /// The message's bytes ([`size_of::<Self>()`](core::mem::size_of) of them).
+    fn to_bytes(&self) -> Vec<u8>;
+    /// The message from its bytes; `None` unless `bytes` is exactly one message long.
+    fn from_bytes(bytes: &[u8]) -> Option<Self>;
+}
+
 /// A field of a message: zero value and finiteness (private helper of `message!`).
 pub(crate) trait Field: Copy {
     /// The all-zero value.
     fn zero() -> Self;
     /// True iff every `f64` inside is finite.
     fn finite(&self) -> bool;
+    /// Appends the value's bytes as they lie in memory on a little-endian host (the cell's
+    /// wire form off the host: [`Wire`]).
+    fn put(&self, out: &mut Vec<u8>);
+    /// Reads a value back from the front of `bytes`, advancing it; `None` when too short.
+    fn take(bytes: &mut &[u8]) -> Option<Self>;
+}
+
+/// Splits the first `N` bytes off `bytes`.
+fn take_array<const N: usize>(bytes: &mut &[u8]) -> Option<[u8; N]> {
+    let (head, rest) = bytes.split_first_chunk::<N>()?;
+    *bytes = rest;
+    Some(*head)
 }
 
 impl Field for u8 {
@@ -59,6 +82,12 @@ impl Field for u8 {
     }
     fn finite(&self) -> bool {
         true
+    }
+    fn put(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn take(bytes: &mut &[u8]) -> Option<Self> {
+        take_array(bytes).map(u8::from_le_bytes)
     }
 }
 
@@ -69,6 +98,12 @@ impl Field for u32 {
     fn finite(&self) -> bool {
         true
     }
+    fn put(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn take(bytes: &mut &[u8]) -> Option<Self> {
+        take_array(bytes).map(u32::from_le_bytes)
+    }
 }
 
 impl Field for u64 {
@@ -77,6 +112,12 @@ impl Field for u64 {
     }
     fn finite(&self) -> bool {
         true
+    }
+    fn put(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn take(bytes: &mut &[u8]) -> Option<Self> {
+        take_array(bytes).map(u64::from_le_bytes)
     }
 }
 
@@ -87,6 +128,12 @@ impl Field for f64 {
     fn finite(&self) -> bool {
         self.is_finite()
     }
+    fn put(&self, out: &mut Vec<u8>) {
+        out.extend_from_slice(&self.to_le_bytes());
+    }
+    fn take(bytes: &mut &[u8]) -> Option<Self> {
+        take_array(bytes).map(f64::from_le_bytes)
+    }
 }
 
 impl<T: Field, const N: usize> Field for [T; N] {
@@ -95,6 +142,18 @@ impl<T: Field, const N: usize> Field for [T; N] {
     }
     fn finite(&self) -> bool {
         self.iter().all(Field::finite)
+    }
+    fn put(&self, out: &mut Vec<u8>) {
+        for v in self {
+            v.put(out);
+        }
+    }
+    fn take(bytes: &mut &[u8]) -> Option<Self> {
+        let mut a = [T::zero(); N];
+        for v in &mut a {
+            *v = T::take(bytes)?;
+        }
+        Some(a)
     }
 }
 
@@ -134,6 +193,27 @@ macro_rules! message {
             }
             fn finite(&self) -> bool {
                 true $(&& Field::finite(&self.$field))*
+            }
+            fn put(&self, out: &mut Vec<u8>) {
+                $( Field::put(&self.$field, out); )*
+            }
+            fn take(bytes: &mut &[u8]) -> Option<Self> {
+                Some(Self { $($field: Field::take(bytes)?,)* })
+            }
+        }
+
+        impl Wire for $name {
+            fn to_bytes(&self) -> Vec<u8> {
+                let mut out = Vec::with_capacity(core::mem::size_of::<Self>());
+                Field::put(self, &mut out);
+                out
+            }
+            fn from_bytes(bytes: &[u8]) -> Option<Self> {
+                if bytes.len() != core::mem::size_of::<Self>() {
+                    return None;
+                }
+                let mut rest = bytes;
+                <Self as Field>::take(&mut rest)
             }
         }
 

@@ -8,7 +8,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use crate::messages::{
     AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, FtSample, Goal, Header,
     Heartbeat, JointCommand, JointMeasurement, Layout, OperatorCommand, RobotState, ServoStatus,
-    SimFault, SimPush, SupervisorCommand, WrenchState,
+    SimFault, SimPush, SupervisorCommand, Wire, WrenchState,
 };
 
 /// Bumped by hand when the conventions of the bus change for every message at once (the
@@ -52,7 +52,9 @@ pub const MAX_SUBSCRIBERS: usize = 16;
 pub const MAX_NODES: usize = 32;
 
 /// A message type with its own service in every cell.
-pub trait Topic: Layout + Debug + Copy + Default + PartialEq + ZeroCopySend + 'static {
+pub trait Topic:
+    Layout + Wire + Debug + Copy + Default + PartialEq + ZeroCopySend + 'static
+{
     /// The service name's last part: the service is `dqcell/<cell>/<NAME>`.
     const NAME: &'static str;
     /// The service's settings.

@@ -8,7 +8,7 @@ use bus::{
     AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
     Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
     Process, RobotState, STATUS_TEXT_LEN, SimFault, SimPush, SupervisorCommand, TOPICS, Topic,
-    WrenchState, layout_hash, monotonic_ns,
+    Wire, WrenchState, layout_hash, monotonic_ns,
 };
 use common::Values;
 
@@ -325,4 +325,67 @@ fn processes_round_trip_through_u32_and_name() {
         ..Heartbeat::default()
     };
     assert_eq!(h.sender(), Some(Process::Sim));
+}
+
+/// The wire form ([`bus::Wire`]) is the memory form: fields in declaration order, each at the
+/// offset where the previous one ended (so a little-endian host's memory holds exactly these
+/// bytes), and it reads back to the same message; a wrong length is refused.
+fn wire_round_trip<T: bus::Topic>(sample: T) {
+    let mut end = 0;
+    for (offset, size) in T::OFFSETS.iter().zip(T::SIZES) {
+        assert_eq!(
+            *offset,
+            end,
+            "{}: a field does not start where the last ended",
+            T::NAME
+        );
+        end += size;
+    }
+    assert_eq!(end, core::mem::size_of::<T>(), "{}", T::NAME);
+    let bytes = sample.to_bytes();
+    assert_eq!(bytes.len(), core::mem::size_of::<T>(), "{}", T::NAME);
+    assert_eq!(T::from_bytes(&bytes), Some(sample), "{}", T::NAME);
+    assert_eq!(
+        T::from_bytes(&bytes[1..]),
+        None,
+        "{}: one byte short",
+        T::NAME
+    );
+    let mut long = bytes.clone();
+    long.push(0);
+    assert_eq!(T::from_bytes(&long), None, "{}: one byte long", T::NAME);
+}
+
+#[test]
+fn wire_bytes_are_the_memory_bytes() {
+    let mut v = Values::new();
+    let mut state = RobotState::default();
+    *state.header_mut() = bus::Header::new(0x0102_0304_0506_0708, 42, true);
+    state.q[0] = -1.25;
+    state.q[6] = f64::from_bits(0x7ff8_0000_0000_0001);
+    let bytes = state.to_bytes();
+    // the header's sequence, little-endian, first
+    assert_eq!(&bytes[..8], &[8, 7, 6, 5, 4, 3, 2, 1]);
+    assert_eq!(
+        RobotState::from_bytes(&bytes).map(|s| s.q[6].to_bits()),
+        Some(0x7ff8_0000_0000_0001),
+        "a NaN's payload is carried as it is"
+    );
+    wire_round_trip(common::joint_command(&mut v));
+    wire_round_trip(common::joint_measurement(&mut v));
+    wire_round_trip(common::ft_sample(&mut v));
+    state.q[6] = 0.5;
+    wire_round_trip(state);
+    wire_round_trip(common::wrench_state(&mut v));
+    wire_round_trip(common::compliant_reference(&mut v));
+    wire_round_trip(common::goal(&mut v));
+    wire_round_trip(common::supervisor_command(&mut v));
+    wire_round_trip(common::cell_status(&mut v));
+    wire_round_trip(common::heartbeat(&mut v));
+    wire_round_trip(common::sim_push(&mut v));
+    wire_round_trip(bus::OperatorCommand::default());
+    wire_round_trip(bus::AdmittanceEnergy::default());
+    wire_round_trip(bus::AdmittanceGains::default());
+    wire_round_trip(bus::SimFault::default());
+    wire_round_trip(bus::ServoStatus::default());
 }
