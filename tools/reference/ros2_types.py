@@ -3,7 +3,7 @@
 
 Run from the repository root (the tests never run it; they read its output):
 
-    pip install rosbags==0.11.9 pin==4.1.0 xxhash==3.6.0 numpy
+    pip install rosbags==0.11.9 pin==4.1.0 xxhash==4.1.0 numpy
     python3 tools/reference/ros2_types.py
 
 It writes crates/rosview/tests/fixtures/ros2_reference.json with
@@ -19,11 +19,12 @@ It writes crates/rosview/tests/fixtures/ros2_reference.json with
 - `gids`: rmw_zenoh's publisher GID of a few liveliness key expressions: XXH3-128 of the key
   expression, its low 64 bits then its high 64 bits, each little-endian (from the `xxhash`
   package, not from the crate's own hash);
-- `urdf`: if crates/rosview/tests/fixtures/lwr4plus.urdf exists (the URDF the crate generates
-  for config/robots/lwr4plus.toml, checked byte for byte by the crate's tests; regenerate it with
-  `ROSVIEW_WRITE_URDF=1 cargo test -p rosview --test urdf` first), Pinocchio's forward
-  kinematics of that URDF (`pin.buildModelFromXML`) at several configurations: the pose of the
-  tool link in the root link, as translation and quaternion (x, y, z, w).
+- `urdf`: for every crates/rosview/tests/fixtures/*.urdf (the URDFs the crate generates for
+  config/robots/lwr4plus.toml and lbr4plus.toml, checked byte for byte by the crate's tests;
+  regenerate them with `ROSVIEW_WRITE_URDF=1 cargo test -p rosview --test urdf` first),
+  Pinocchio's forward kinematics of the URDF (`pin.buildModelFromXML`) at several
+  configurations (zero, a fixed one, six uniform within the URDF's limits): the pose of the tool
+  link in the root link, as translation and quaternion (x, y, z, w).
 """
 
 import json
@@ -37,7 +38,7 @@ import xxhash
 from rosbags.typesys import Stores, get_typestore
 
 OUT = os.path.join("crates", "rosview", "tests", "fixtures", "ros2_reference.json")
-URDF = os.path.join("crates", "rosview", "tests", "fixtures", "lwr4plus.urdf")
+FIXTURES = os.path.join("crates", "rosview", "tests", "fixtures")
 SEED = 20261217
 
 TYPES = [
@@ -204,18 +205,18 @@ def main():
         "messages": messages,
         "gids": gids,
     }
-    if os.path.exists(URDF):
-        out["urdf"] = urdf_fk()
-    else:
-        print(f"{URDF} missing: no URDF forward kinematics written")
+    urdfs = sorted(f for f in os.listdir(FIXTURES) if f.endswith(".urdf"))
+    if not urdfs:
+        print(f"no URDF in {FIXTURES}: no URDF forward kinematics written")
+    out["urdf"] = [urdf_fk(os.path.join(FIXTURES, f)) for f in urdfs]
     with open(OUT, "w") as f:
         json.dump(out, f, indent=1)
         f.write("\n")
     print(f"wrote {OUT}")
 
 
-def urdf_fk():
-    with open(URDF) as f:
+def urdf_fk(path):
+    with open(path) as f:
         xml = f.read()
     model = pin.buildModelFromXML(xml)
     data = model.createData()
@@ -234,7 +235,7 @@ def urdf_fk():
         x, y, z, w = pin.Quaternion(m.rotation).coeffs()
         rows.append({"q": q, "translation": list(m.translation), "quaternion_xyzw": [x, y, z, w]})
     joints = [model.names[i] for i in range(1, model.njoints)]
-    return {"file": URDF, "tool_frame": tool[0], "joints": joints, "nq": model.nq, "configs": rows}
+    return {"file": path, "tool_frame": tool[0], "joints": joints, "nq": model.nq, "configs": rows}
 
 
 if __name__ == "__main__":

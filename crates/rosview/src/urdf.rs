@@ -1,6 +1,9 @@
 //! A URDF of a serial chain, so that RViz and Foxglove draw the arm from `robot_description`.
 //!
-//! The URDF's links are the chain's DH frames `K_i` themselves (section 3.6.1, (3.38)):
+//! The URDF's links are the chain's joint frames `K_i` as `model` computes them
+//! ([`model::ChainData::joint_frame`]; section 3.6.1, (3.38)): `K_i` has joint `i`'s axis as its
+//! z axis and origin on it, and the link's DH frame is `K_i` times a fixed offset (a modified-DH
+//! row's `d_i`, for instance, appears in the origin of the *next* joint):
 //!
 //! - `<p>/base`, the reference frame the cell's poses are in (the root link);
 //! - `<p>/link_0 = K_0`, the chain's base frame `x^{ref}_0`, by a fixed joint;
