@@ -544,3 +544,42 @@ fn attachments_round_trip_with_the_view_gid() {
     };
     assert_eq!(Attachment::from_bytes(&a.to_bytes()), Some(a));
 }
+
+#[test]
+fn payload_sizes_of_the_lwr4plus() {
+    // printed for docs/ros2.md (bandwidth at 100 Hz); asserted loosely so a change is seen
+    let mut v = view("lwr");
+    let s = state();
+    let r = reference_msg();
+    let mut sizes = Vec::new();
+    v.encode_state(&s, OFFSET, |e| sizes.push((e.topic, e.payload.len())))
+        .unwrap();
+    v.encode_reference(&r, OFFSET, |e| sizes.push((e.topic, e.payload.len())))
+        .unwrap();
+    let w = WrenchState {
+        header: Header::new(1, MONO, true),
+        ..Default::default()
+    };
+    sizes.push((
+        TopicId::Wrench,
+        v.encode_wrench(&w, OFFSET).unwrap().payload.len(),
+    ));
+    let c = CellStatus {
+        header: Header::new(1, MONO, true),
+        ..Default::default()
+    };
+    sizes.push((
+        TopicId::Diagnostics,
+        v.encode_diagnostics(&c, OFFSET).unwrap().payload.len(),
+    ));
+    sizes.push((
+        TopicId::RobotDescription,
+        v.encode_robot_description(0).unwrap().payload.len(),
+    ));
+    for (t, n) in &sizes {
+        println!("{:?}: {n} bytes", t);
+    }
+    let js = sizes[0].1;
+    // header 16, 7 names of "lwr/joint_i" (4 + 12 each, padded), 3 x (4 + 56) doubles, padding
+    assert!((250..400).contains(&js), "{js}");
+}
