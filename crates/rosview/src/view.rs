@@ -51,9 +51,11 @@
 //!    `Attachment { sequence, source_timestamp_ns, gid }.to_bytes()` ([`crate::rmw`]): one
 //!    sequence counter per topic from 1, the GID [`crate::rmw::gid`] of the topic's token.
 //! 4. For `/<c>/robot_description` (transient local): declare it as a zenoh-ext *advanced
-//!    publisher* with a cache of 1 sample (`.cache(CacheConfig::default().max_samples(1))`),
-//!    publisher detection on, and sample miss detection with a sporadic heartbeat (rmw_zenoh
-//!    uses 500 ms) since it is reliable; put the URDF once at start
+//!    publisher* (crate `zenoh-ext` at zenoh's version, feature `unstable`:
+//!    `AdvancedPublisherBuilderExt`) with a cache of 1 sample
+//!    (`.cache(CacheConfig::default().max_samples(1))`), `.publisher_detection()`, and
+//!    `.sample_miss_detection(..)` with a sporadic heartbeat (rmw_zenoh uses 500 ms) since it is
+//!    reliable; put the URDF once at start
 //!    ([`RosView::encode_robot_description`]) and keep the publisher alive. A late-joining
 //!    rmw_zenoh subscriber with transient-local QoS is an advanced subscriber that detects late
 //!    publishers and queries their caches for history: it finds the cache through the
@@ -608,8 +610,8 @@ impl RosView {
     /// `/<c>/joint_states` from a robot state: names, q, qd, tau of its `n` joints.
     ///
     /// # Errors
-    /// [`EncodeError`]: an invalid message, `n` above the chain's free joints, a stamp out of
-    /// range.
+    /// [`EncodeError`]: an invalid message, `n` above the chain's free joints, a non-finite
+    /// q, qd or tau, a stamp out of range.
     pub fn encode_joint_states(
         &mut self,
         s: &RobotState,
@@ -625,6 +627,11 @@ impl RosView {
                 n: s.n,
                 dof: self.joint_names.len(),
             });
+        }
+        for (field, v) in [("q", &s.q[..n]), ("qd", &s.qd[..n]), ("tau", &s.tau[..n])] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(EncodeError::NotFinite { topic, field });
+            }
         }
         let (stamp, ns) = wall_stamp(s.header.timestamp_ns, offset_ns)?;
         let msg = JointState {

@@ -488,6 +488,15 @@ fn bad_messages_are_refused_with_their_topic() {
         EncodeError::JointCount { n: 8, dof: 7 }
     );
     let mut s = state();
+    s.qd[6] = f64::NAN;
+    assert_eq!(
+        v.encode_joint_states(&s, OFFSET).unwrap_err(),
+        EncodeError::NotFinite {
+            topic: TopicId::JointStates,
+            field: "qd"
+        }
+    );
+    let mut s = state();
     s.q[2] = f64::INFINITY;
     assert_eq!(
         v.encode_tf_state(&s, OFFSET).unwrap_err(),
