@@ -3,7 +3,8 @@
 //! Offline: `cellctl model` (a robot description at a configuration), `cellctl admittance` (an
 //! admittance law on a scenario), `cellctl experiment`, `cellctl tool-identify`, `cellctl plot`
 //! (a recording). Attached to a running cell (`attach/`): `list`, `echo`, `hz`, `stats`,
-//! `status`, `goal`, `push`, `record`, `bridge`.
+//! `status`, `goal`, `push`, `record`, `bridge`; with `--remote ENDPOINT` the same over Zenoh,
+//! through the cell's gateway (`attach/remote.rs`).
 
 mod admittance_cmd;
 mod attach;
@@ -20,6 +21,12 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "cellctl", version, about)]
 struct Cli {
+    /// Read the cell through its gateway over Zenoh instead of this host's shared memory: a
+    /// Zenoh endpoint (tcp/HOST:7447, tls/HOST:7447) or a Zenoh configuration file. For list,
+    /// echo, hz, stats, status, record, bridge and the commands (hold, goal, resume, reset,
+    /// push, tare, tool).
+    #[arg(long, global = true, value_name = "ENDPOINT|ZENOH_CONFIG_FILE")]
+    remote: Option<String>,
     #[command(subcommand)]
     command: Command,
 }
@@ -119,7 +126,28 @@ impl std::fmt::Display for CliError {
     }
 }
 
+/// The commands that do not read a running cell, and so have no remote form.
+fn local_only(command: &Command) -> Option<&'static str> {
+    match command {
+        Command::Model(_) => Some("model"),
+        Command::Admittance(_) => Some("admittance"),
+        Command::Experiment(_) => Some("experiment"),
+        Command::ToolIdentify(_) => Some("tool-identify"),
+        Command::Plot(_) => Some("plot"),
+        _ => None,
+    }
+}
+
 fn run(cli: Cli) -> Result<(), CliError> {
+    if let Some(remote) = cli.remote {
+        if let Some(name) = local_only(&cli.command) {
+            return Err(CliError::Input(format!(
+                "--remote \"{remote}\": `cellctl {name}` works on local files and does not read \
+                 a running cell; run it without --remote"
+            )));
+        }
+        attach::set_remote(remote);
+    }
     match cli.command {
         Command::Model(args) => model_cmd::run(&args),
         Command::Admittance(args) => admittance_cmd::run(&args),

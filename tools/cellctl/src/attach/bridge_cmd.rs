@@ -28,7 +28,7 @@ use foxglove::{Channel, Context, RawChannel, Schema};
 use serde_json::{Value, json};
 
 use super::decode::Decode;
-use super::{AnyMessage, CellArg, POLL, attach, input};
+use super::{AnyMessage, CellArg, POLL, input, source};
 use crate::CliError;
 
 /// Arguments of `cellctl bridge`.
@@ -358,13 +358,13 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
     };
     super::install_stop_handler();
     let name = args.cell.cell.clone();
-    let (cell, _) = attach(&name)?;
+    let cell = source(&name)?;
     // the reference before the state: each pass drains up to a queue of states (64), whose
     // frames then carry the newest x_c and x_d, from the first pass on
     let topics = ["reference", "state", "wrench", "status", "heartbeat"];
     let mut subs = Vec::with_capacity(topics.len());
     for t in topics {
-        subs.push(super::subscribe_any(&cell, t)?);
+        subs.push(cell.subscribe_any(t)?);
     }
 
     let ctx = Context::new();

@@ -6,7 +6,7 @@ use bus::Topic;
 use clap::Args;
 
 use super::decode::Decode;
-use super::{CellArg, POLL, attach, check_topic, emit, input, port_error};
+use super::{CellArg, POLL, Source, check_topic, emit, input, source};
 use crate::CliError;
 
 /// Arguments of `cellctl echo`.
@@ -36,12 +36,12 @@ pub struct EchoArgs {
 }
 
 fn echo<T: Topic + Decode>(
-    cell: &bus::Cell,
+    cell: &Source,
     json: bool,
     min_interval: Option<Duration>,
     count: Option<u64>,
 ) -> Result<(), CliError> {
-    let mut sub = cell.subscriber::<T>().map_err(port_error)?;
+    let mut sub = cell.subscriber::<T>()?;
     let mut printed = 0u64;
     let mut next_allowed = Instant::now();
     let mut pending = Vec::new();
@@ -50,7 +50,7 @@ fn echo<T: Topic + Decode>(
             return Ok(());
         }
         pending.clear();
-        sub.for_each(|m| pending.push(*m)).map_err(port_error)?;
+        sub.for_each(|m| pending.push(*m))?;
         if pending.is_empty() {
             std::thread::sleep(POLL);
             continue;
@@ -95,7 +95,7 @@ pub fn run(args: &EchoArgs) -> Result<(), CliError> {
         return Err(input("--count 0: must be at least 1"));
     }
     super::install_stop_handler();
-    let (cell, _) = attach(&args.cell.cell)?;
+    let cell = source(&args.cell.cell)?;
     crate::with_topic!(topic.name, T => echo::<T>(&cell, args.json, min_interval, args.count),
         _ => Err(input(format!("unknown topic \"{}\"", topic.name))))
 }

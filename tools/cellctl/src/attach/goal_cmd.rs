@@ -281,6 +281,26 @@ pub const LINGER: Duration = Duration::from_millis(250);
 /// # Errors
 /// [`CliError`].
 pub fn run(args: &GoalArgs) -> Result<(), CliError> {
+    if let Some(remote) = super::remote_endpoint() {
+        // the reach, the box and the speeds are the cell's plan: its gateway checks them
+        let anywhere = Reach {
+            centre: Vec3::zeros(),
+            radius: f64::INFINITY,
+            source: "checked by the gateway",
+        };
+        let goal = validate(
+            args.pose.as_deref(),
+            args.dq.as_deref(),
+            args.duration,
+            &anywhere,
+        )?;
+        let what = format!(
+            "goal (target {} over {} s)",
+            super::decode::pose(&goal.x),
+            goal.duration_s
+        );
+        return super::remote::send(remote, &args.cell.cell, goal, &what);
+    }
     let reach = match reach_of(&args.config) {
         Ok(r) => r,
         Err(why) => {

@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 use bus::Topic;
 use clap::Args;
 
-use super::{CellArg, POLL, Stream, attach, check_topic, emit, input, parse_duration, port_error};
+use super::{CellArg, POLL, Source, Stream, check_topic, emit, input, parse_duration, source};
 use crate::CliError;
 
 /// Arguments of `cellctl hz`.
@@ -48,12 +48,12 @@ struct Totals {
 }
 
 fn hz<T: Topic + Stream>(
-    cell: &bus::Cell,
+    cell: &Source,
     name: &str,
     run_for: Option<Duration>,
     window: Duration,
 ) -> Result<(), CliError> {
-    let mut sub = cell.subscriber::<T>().map_err(port_error)?;
+    let mut sub = cell.subscriber::<T>()?;
     // last (sequence, timestamp) per publisher
     let mut last: HashMap<u32, (u64, u64)> = HashMap::new();
     let start = Instant::now();
@@ -111,8 +111,7 @@ fn hz<T: Topic + Stream>(
             return Ok(());
         }
         seen.clear();
-        sub.for_each(|m| seen.push((m.stream(), m.header().sequence, m.header().timestamp_ns)))
-            .map_err(port_error)?;
+        sub.for_each(|m| seen.push((m.stream(), m.header().sequence, m.header().timestamp_ns)))?;
         if seen.is_empty() {
             std::thread::sleep(POLL);
             continue;
@@ -147,7 +146,7 @@ pub fn run(args: &HzArgs) -> Result<(), CliError> {
         .transpose()?;
     let window = parse_duration("--window", &args.window)?;
     super::install_stop_handler();
-    let (cell, _) = attach(&args.cell.cell)?;
+    let cell = source(&args.cell.cell)?;
     crate::with_topic!(topic.name, T => hz::<T>(&cell, topic.name, run_for, window),
         _ => Err(input(format!("unknown topic \"{}\"", topic.name))))
 }

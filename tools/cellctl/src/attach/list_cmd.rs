@@ -1,5 +1,5 @@
 //! `cellctl list`: the cell's services, their publishers and subscribers, their rates, and
-//! the processes alive.
+//! the processes alive; with `--remote`, every cell on the Zenoh network (`remote::list`).
 
 use std::time::Instant;
 
@@ -7,18 +7,21 @@ use bus::iceoryx2::prelude::{PortFactory, ServiceName};
 use bus::{Cell, Topic};
 use clap::Args;
 
-use super::{CellArg, POLL, attach, emit, parse_duration, port_error};
+use super::{DEFAULT_CELL, POLL, attach, emit, parse_duration, port_error};
 use crate::CliError;
 
 /// Arguments of `cellctl list`.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Example:\n  cellctl list --cell lwr --rate-window 2s\n\n\
+    after_help = "Examples:\n  cellctl list --cell lwr --rate-window 2s\n  \
+cellctl --remote tcp/192.168.10.2:7447 list        # every cell on that Zenoh network\n\n\
 Exit status: 0 ok, 1 output failed, 2 bad input, 3 no such cell."
 )]
 pub struct ListArgs {
-    #[command(flatten)]
-    cell: CellArg,
+    /// The cell to attach to: its name (`[cell] name` of its configuration); lwr by default,
+    /// or with --remote every cell on the network.
+    #[arg(long, value_name = "NAME")]
+    cell: Option<String>,
     /// How long the rates are measured (subscribing to every topic): 1s, 500ms, 2.
     #[arg(long, value_name = "DURATION", default_value = "1s")]
     rate_window: String,
@@ -73,7 +76,10 @@ struct Row {
 pub fn run(args: &ListArgs) -> Result<(), CliError> {
     let window = parse_duration("--rate-window", &args.rate_window)?;
     super::install_stop_handler();
-    let (cell, processes) = attach(&args.cell.cell)?;
+    if let Some(remote) = super::remote_endpoint() {
+        return super::remote::list(remote, args.cell.as_deref(), window);
+    }
+    let (cell, processes) = attach(args.cell.as_deref().unwrap_or(DEFAULT_CELL))?;
     let mut rows = Vec::new();
     for info in &bus::TOPICS {
         let ports = crate::with_topic!(info.name, T => ports::<T>(&cell)?, _ => None);

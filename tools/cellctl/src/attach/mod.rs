@@ -8,6 +8,10 @@
 //!
 //! Exit codes: 0 ok, 1 standard output failed, 2 bad input (arguments, a refused goal or
 //! push), 3 no such cell (no process of that cell name is alive).
+//!
+//! With `cellctl --remote ENDPOINT` (issue 17) the same commands read the cell's native view
+//! over Zenoh instead ([`remote`]): they take a [`Source`] ([`source`]), a local iceoryx2 cell or
+//! a remote one behind its gateway, and subscribe through it.
 
 pub mod bridge_cmd;
 pub mod decode;
@@ -20,9 +24,11 @@ pub mod operator_cmd;
 pub mod plot_cmd;
 pub mod push_cmd;
 pub mod record_cmd;
+pub mod remote;
 pub mod stats_cmd;
 pub mod status_cmd;
 
+use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
@@ -91,6 +97,129 @@ pub fn attach(name: &str) -> Result<(Cell, Vec<NodeInfo>), CliError> {
     let cell = Cell::open(name, Process::Client)
         .map_err(|e| CliError::Output(format!("cannot attach to cell \"{name}\": {e}")))?;
     Ok((cell, processes))
+}
+
+static REMOTE: OnceLock<String> = OnceLock::new();
+
+/// Makes every attaching command of this process use the cell's native view over Zenoh at
+/// `remote` (`--remote`: an endpoint or a Zenoh configuration file) instead of the local
+/// shared memory. Set once, before a command runs.
+pub fn set_remote(remote: String) {
+    let _ = REMOTE.set(remote);
+}
+
+/// The `--remote` of this process, if given.
+#[must_use]
+pub fn remote_endpoint() -> Option<&'static str> {
+    REMOTE.get().map(String::as_str)
+}
+
+/// Where an attaching command reads a cell from: the local iceoryx2 cell, or a remote cell
+/// through its gateway over Zenoh. The commands take one and subscribe through it, so that
+/// they read both the same way.
+pub enum Source {
+    /// The cell on this host, attached as a client.
+    Local {
+        /// The client's node in the cell.
+        cell: Cell,
+        /// The cell's processes alive when attached (client tools left out).
+        processes: Vec<NodeInfo>,
+    },
+    /// A cell behind its gateway, over Zenoh.
+    Remote(remote::RemoteCell),
+}
+
+/// The source of cell `name`: the remote one if `--remote` was given, the local one otherwise.
+///
+/// # Errors
+/// As [`attach`] locally; remotely, a bad `--remote` (2) or no such cell on the network (3).
+pub fn source(name: &str) -> Result<Source, CliError> {
+    match remote_endpoint() {
+        None => {
+            let (cell, processes) = attach(name)?;
+            Ok(Source::Local { cell, processes })
+        }
+        Some(endpoint) => Ok(Source::Remote(remote::RemoteCell::open(endpoint, name)?)),
+    }
+}
+
+impl Source {
+    /// The cell's name.
+    #[must_use]
+    pub fn name(&self) -> &str {
+        match self {
+            Source::Local { cell, .. } => cell.name(),
+            Source::Remote(r) => r.name(),
+        }
+    }
+
+    /// True iff process `p` of the cell is alive: locally from its node, remotely from what
+    /// the gateway's description says; `None` when the gateway does not say.
+    #[must_use]
+    pub fn has_process(&self, p: bus::Process) -> Option<bool> {
+        match self {
+            Source::Local { processes, .. } => Some(processes.iter().any(|n| n.process == Some(p))),
+            Source::Remote(r) => r.has_process(p),
+        }
+    }
+
+    /// A subscriber of topic `T`.
+    ///
+    /// # Errors
+    /// The port could not be made (1); remotely, a topic that never leaves the host (2).
+    pub fn subscriber<T: bus::Topic>(&self) -> Result<Sub<T>, CliError> {
+        match self {
+            Source::Local { cell, .. } => {
+                Ok(Sub::Local(cell.subscriber::<T>().map_err(port_error)?))
+            }
+            Source::Remote(r) => Ok(Sub::Remote(r.subscriber::<T>()?)),
+        }
+    }
+
+    /// A subscriber of topic `name` (a name of `bus::TOPICS`), type-erased. Remotely, a topic
+    /// that never leaves the host gives nothing (said on standard error).
+    ///
+    /// # Errors
+    /// An unknown topic (2), the port could not be made (1).
+    pub fn subscribe_any(&self, name: &str) -> Result<Box<dyn Poll>, CliError> {
+        match self {
+            Source::Local { cell, .. } => subscribe_any(cell, name),
+            Source::Remote(r) => r.subscribe_any(name),
+        }
+    }
+}
+
+/// A subscriber of topic `T` of a [`Source`].
+pub enum Sub<T: bus::Topic> {
+    /// Over the local shared memory.
+    Local(bus::Subscriber<T>),
+    /// Over Zenoh.
+    Remote(remote::RemoteSubscriber<T>),
+}
+
+impl<T: bus::Topic> Sub<T> {
+    /// Takes every pending message and returns the newest ([`bus::Subscriber::latest`]).
+    ///
+    /// # Errors
+    /// The port failed.
+    pub fn latest(&mut self) -> Result<Option<T>, CliError> {
+        match self {
+            Sub::Local(s) => s.latest().map_err(port_error),
+            Sub::Remote(s) => s.latest(),
+        }
+    }
+
+    /// Calls `f` on every pending message, oldest first; returns how many
+    /// ([`bus::Subscriber::for_each`]).
+    ///
+    /// # Errors
+    /// The port failed.
+    pub fn for_each(&mut self, f: impl FnMut(&T)) -> Result<usize, CliError> {
+        match self {
+            Sub::Local(s) => s.for_each(f).map_err(port_error),
+            Sub::Remote(s) => s.for_each(f),
+        }
+    }
 }
 
 /// An error of a port (subscriber or publisher) as a [`CliError`].

@@ -98,6 +98,10 @@ fn send(
     mut c: OperatorCommand,
     what: &str,
 ) -> Result<(), CliError> {
+    if let Some(remote) = super::remote_endpoint() {
+        // who must be alive to take it is the gateway's to check
+        return super::remote::send(remote, &cell_arg.cell, c, what);
+    }
     let (cell, processes) = attach(&cell_arg.cell)?;
     if !processes.iter().any(|n| n.process == Some(receiver)) {
         return Err(input(format!(

@@ -41,6 +41,15 @@ pub fn run(args: &PushArgs) -> Result<(), CliError> {
     let f = parse_numbers("--force", &args.force, 3)?;
     let m = parse_numbers("--torque", &args.torque, 3)?;
     let duration = parse_duration("--for", &args.for_)?;
+    if let Some(remote) = super::remote_endpoint() {
+        // whether the cell has a simulator is the gateway's to check
+        let push = SimPush {
+            wrench: [f[0], f[1], f[2], m[0], m[1], m[2]],
+            duration_s: duration.as_secs_f64(),
+            ..SimPush::default()
+        };
+        return super::remote::send(remote, &args.cell.cell, push, "push");
+    }
     let (cell, processes) = attach(&args.cell.cell)?;
     if !processes.iter().any(|n| n.process == Some(Process::Sim)) {
         return Err(input(format!(

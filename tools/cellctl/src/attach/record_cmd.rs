@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 
-use super::{AnyMessage, CellArg, Gaps, POLL, attach, check_topic, input, parse_duration};
+use super::{AnyMessage, CellArg, Gaps, POLL, check_topic, input, parse_duration, source};
 use crate::CliError;
 
 /// Arguments of `cellctl record`.
@@ -348,7 +348,7 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     }
     super::install_stop_handler();
     let name = args.cell.cell.clone();
-    let (cell, _) = attach(&name)?;
+    let cell = source(&name)?;
     if !undecodable.is_empty() {
         eprintln!(
             "cellctl record: not recorded (no decoder in this cellctl): {}",
@@ -357,7 +357,7 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     }
     let mut subs = Vec::with_capacity(topics.len());
     for t in &topics {
-        subs.push(super::subscribe_any(&cell, t)?);
+        subs.push(cell.subscribe_any(t)?);
     }
     let out = McapOut::create(&args.output, &name, &topics)?;
     let offset_ns = realtime_minus_monotonic_ns();

@@ -11,7 +11,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::decode::{cycle, cycle_line, link_state_name, servo_hold_name};
-use super::{CellArg, POLL, attach, emit, parse_duration, port_error};
+use super::{CellArg, POLL, emit, parse_duration, source};
 use crate::CliError;
 
 /// Arguments of `cellctl stats`.
@@ -43,30 +43,27 @@ pub struct StatsArgs {
 pub fn run(args: &StatsArgs) -> Result<(), CliError> {
     let wait = parse_duration("--wait", &args.wait)?;
     super::install_stop_handler();
-    let (cell, _) = attach(&args.cell.cell)?;
-    let mut states = cell.subscriber::<RobotState>().map_err(port_error)?;
-    let mut beats = cell.subscriber::<Heartbeat>().map_err(port_error)?;
-    let mut servo_status = cell.subscriber::<ServoStatus>().map_err(port_error)?;
+    let cell = source(&args.cell.cell)?;
+    let mut states = cell.subscriber::<RobotState>()?;
+    let mut beats = cell.subscriber::<Heartbeat>()?;
+    let mut servo_status = cell.subscriber::<ServoStatus>()?;
     let mut state: Option<RobotState> = None;
     let mut link: Option<ServoStatus> = None;
     let mut by_process: BTreeMap<u32, Heartbeat> = BTreeMap::new();
     let start = Instant::now();
     while start.elapsed() < wait && !super::stopped() {
         let mut any = false;
-        if let Some(s) = states.latest().map_err(port_error)? {
+        if let Some(s) = states.latest()? {
             state = Some(s);
             any = true;
         }
-        if let Some(s) = servo_status.latest().map_err(port_error)? {
+        if let Some(s) = servo_status.latest()? {
             link = Some(s);
             any = true;
         }
-        any |= beats
-            .for_each(|h| {
-                by_process.insert(h.process, *h);
-            })
-            .map_err(port_error)?
-            > 0;
+        any |= beats.for_each(|h| {
+            by_process.insert(h.process, *h);
+        })? > 0;
         let have_all = state.is_some()
             && [Process::Servo, Process::Admittance]
                 .iter()

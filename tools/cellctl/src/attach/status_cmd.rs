@@ -8,7 +8,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::decode::{Decode, cell_state, processes};
-use super::{CellArg, attach, emit, parse_duration, port_error};
+use super::{CellArg, emit, parse_duration, source};
 use crate::CliError;
 
 /// Arguments of `cellctl status`.
@@ -43,23 +43,22 @@ pub fn cause_text(cause: u32) -> String {
 pub fn run(args: &StatusArgs) -> Result<(), CliError> {
     let wait = parse_duration("--wait", &args.wait)?;
     super::install_stop_handler();
-    let (cell, nodes) = attach(&args.cell.cell)?;
-    let mut sub = cell.subscriber::<CellStatus>().map_err(port_error)?;
+    let cell = source(&args.cell.cell)?;
+    let mut sub = cell.subscriber::<CellStatus>()?;
     let start = Instant::now();
     let status = loop {
-        if let Some(s) = sub.latest().map_err(port_error)? {
+        if let Some(s) = sub.latest()? {
             break s;
         }
         if start.elapsed() >= wait || super::stopped() {
-            let supervisor = nodes.iter().any(|n| n.process == Some(Process::Supervisor));
             return Err(CliError::Output(format!(
                 "cell \"{}\": no status from the supervisor within {:.1} s ({})",
                 cell.name(),
                 wait.as_secs_f64(),
-                if supervisor {
-                    "its process is alive but publishes nothing"
-                } else {
-                    "no supervisor process is alive"
+                match cell.has_process(Process::Supervisor) {
+                    Some(true) => "its process is alive but publishes nothing",
+                    Some(false) => "no supervisor process is alive",
+                    None => "the gateway does not say whether its process is alive",
                 }
             )));
         }
