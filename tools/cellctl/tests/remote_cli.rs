@@ -81,6 +81,23 @@ fn state(k: u64) -> RobotState {
     };
     s.q[0] = k as f64 * 1e-3;
     s.q[1] = 0.5;
+    s.cycle.cycles = 10 * k;
+    s.cycle.lateness_p99_ns = 12_000;
+    s
+}
+
+/// The status the fake gateway publishes beside its `k`-th state: running, servo, admittance
+/// and supervisor alive.
+fn status(k: u64) -> bus::CellStatus {
+    let mut s = bus::CellStatus {
+        header: bus::Header::new(k, bus::monotonic_ns(), true),
+        state: bus::CellStatus::RUNNING,
+        alive: bus::Process::Servo.bit()
+            | bus::Process::Admittance.bit()
+            | bus::Process::Supervisor.bit(),
+        ..bus::CellStatus::default()
+    };
+    s.set_text("running (fake gateway)");
     s
 }
 
@@ -140,7 +157,7 @@ fn info_json(cell: &str) -> String {
     serde_json::json!({
         "cell": cell,
         "host": "fake-host",
-        "version": "0.1.0",
+        "dqcell": "0.1.0",
         "allow_commands": false,
         "processes": [
             {"name": "servo", "pid": 101},
@@ -149,8 +166,12 @@ fn info_json(cell: &str) -> String {
             {"name": "sim", "pid": 104}
         ],
         "topics": [
-            {"name": "state", "layout_hash": bus::format_hash(RobotState::LAYOUT_HASH), "rate_hz": RATE_HZ}
-        ]
+            {"name": "state", "key": remote::topic_key(cell, "state"), "type": "dqcell::RobotState/v1",
+             "layout_hash": bus::format_hash(RobotState::LAYOUT_HASH), "rate_hz": RATE_HZ},
+            {"name": "status", "layout_hash": bus::format_hash(bus::CellStatus::LAYOUT_HASH),
+             "rate_hz": null}
+        ],
+        "commands": ["operator"]
     })
     .to_string()
 }
@@ -237,6 +258,10 @@ fn gateway(o: Options) -> Gateway {
             .declare_publisher(remote::topic_key(cell, "state"))
             .wait()
             .unwrap();
+        let p_status = session
+            .declare_publisher(remote::topic_key(cell, "status"))
+            .wait()
+            .unwrap();
         let hash = o.state_hash;
         std::thread::spawn(move || {
             let period = Duration::from_secs_f64(1.0 / RATE_HZ);
@@ -248,6 +273,11 @@ fn gateway(o: Options) -> Gateway {
                 let mut a = remote::Attachment::of(&s);
                 a.layout_hash = hash;
                 let _ = p.put(s.to_bytes()).attachment(a.to_bytes().to_vec()).wait();
+                let st = status(k);
+                let _ = p_status
+                    .put(st.to_bytes())
+                    .attachment(remote::Attachment::of(&st).to_bytes().to_vec())
+                    .wait();
                 next += period;
                 if let Some(d) = next.checked_duration_since(Instant::now()) {
                     std::thread::sleep(d);
@@ -306,6 +336,10 @@ fn two_gateways_on_one_network_are_both_listed() {
         assert_eq!(cols[2..5], ["100", "Hz", "ok"], "{state}");
         let rate: f64 = cols[5].parse().unwrap();
         assert!((50.0..=120.0).contains(&rate), "{state}");
+        // the gateway's limit of the status: its full rate
+        let status = block.lines().find(|l| l.starts_with("status ")).unwrap();
+        let cols: Vec<&str> = status.split_whitespace().collect();
+        assert_eq!(cols[2..4], ["full", "ok"], "{status}");
         assert!(
             block.contains("gateway: host fake-host, dqcell 0.1.0, remote commands: hold only")
         );
@@ -370,6 +404,33 @@ fn echo_prints_the_published_states_values() {
 }
 
 #[test]
+fn status_and_stats_read_the_published_messages() {
+    let (_g, remote) = listening("alpha");
+    let out = cellctl(&["--remote", &remote, "status", "--cell", "alpha", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();
+    assert_eq!(v["state_name"], "running");
+    assert_eq!(v["cause_text"], "none");
+    assert_eq!(
+        v["alive_processes"],
+        serde_json::json!(["servo", "admittance", "supervisor"])
+    );
+    let out = cellctl(&["--remote", &remote, "status", "--cell", "alpha"]);
+    assert!(
+        text(&out.stdout).starts_with("cell \"alpha\": running"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert!(text(&out.stdout).contains("text: running (fake gateway)"));
+    let out = cellctl(&["--remote", &remote, "stats", "--cell", "alpha", "--json"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();
+    assert_eq!(v["servo"]["source"], "state");
+    assert!(v["servo"]["cycles"].as_u64().unwrap() >= 10);
+    assert_eq!(v["servo"]["lateness_p99_ns"].as_u64().unwrap(), 12_000);
+}
+
+#[test]
 fn hz_counts_the_published_rate() {
     let (_g, remote) = listening("alpha");
     let out = cellctl(&[
@@ -421,6 +482,26 @@ fn record_writes_an_mcap_with_the_published_states() {
             v["header"]["timestamp_ns"].as_u64().unwrap()
         );
     }
+    // one host, one CLOCK_MONOTONIC: received (log time) after published (the header's time);
+    // the difference is the fake gateway -> Zenoh TCP loopback -> cellctl latency
+    let mut latency_us: Vec<f64> = msgs
+        .iter()
+        .map(|m| {
+            assert!(m.log_time >= m.publish_time);
+            (m.log_time - m.publish_time) as f64 * 1e-3
+        })
+        .collect();
+    latency_us.sort_by(f64::total_cmp);
+    let at = |q: f64| latency_us[((latency_us.len() - 1) as f64 * q) as usize];
+    eprintln!(
+        "remote record over loopback: latency p50 {:.0} us, p99 {:.0} us, max {:.0} us ({} \
+         messages; includes up to one {} ms poll of the recorder)",
+        at(0.5),
+        at(0.99),
+        at(1.0),
+        latency_us.len(),
+        bus::CLIENT_POLL_MS
+    );
     let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
     let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
     assert_eq!(meta.metadata["cell"], "alpha");
@@ -490,6 +571,28 @@ fn hold_is_accepted_and_a_goal_refused_with_the_gateways_text() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(g.received.lock().unwrap().len(), 2);
+    // a push: built as locally, refused by this gateway
+    let out = cellctl(&[
+        "--remote",
+        &remote,
+        "push",
+        "--cell",
+        "alpha",
+        "--force",
+        "10,0,-2.5",
+        "--for",
+        "2s",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("push refused remotely: commands are not allowed"));
+    {
+        let r = g.received.lock().unwrap();
+        assert_eq!(r.len(), 3);
+        assert_eq!(r[2].0, "sim/push");
+        let p = bus::SimPush::from_bytes(&r[2].1).unwrap();
+        assert_eq!(p.wrench, [10.0, 0.0, -2.5, 0.0, 0.0, 0.0]);
+        assert_eq!(p.duration_s, 2.0);
+    }
     // resume: not allowed by this gateway
     let out = cellctl(&["--remote", &remote, "resume", "--cell", "alpha"]);
     assert_eq!(out.status.code(), Some(2));

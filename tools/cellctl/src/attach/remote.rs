@@ -124,7 +124,18 @@ pub struct InfoTopic {
     pub layout_hash: Option<u64>,
     /// The rate limit of the remote view (Hz), or its words (`"full"`).
     pub rate: Option<String>,
+    /// Its type name on the gateway's side.
+    pub type_name: Option<String>,
 }
+
+/// The keys a topic's rate limit may be under.
+const RATE_KEYS: [&str; 5] = [
+    "rate_hz",
+    "rate",
+    "max_rate_hz",
+    "rate_limit_hz",
+    "limit_hz",
+];
 
 fn first<'v>(v: &'v Value, keys: &[&str]) -> Option<&'v Value> {
     keys.iter().find_map(|k| v.get(*k).filter(|x| !x.is_null()))
@@ -187,7 +198,7 @@ impl Info {
     /// The gateway's dqcell version.
     #[must_use]
     pub fn version(&self) -> Option<String> {
-        first(&self.json, &["version", "dqcell_version"]).and_then(as_text)
+        first(&self.json, &["dqcell", "version", "dqcell_version"]).and_then(as_text)
     }
 
     /// Whether the gateway takes commands other than `hold`.
@@ -238,17 +249,14 @@ impl Info {
             Some(InfoTopic {
                 name,
                 layout_hash: first(v, &["layout_hash", "hash", "layout"]).and_then(as_hash),
-                rate: first(
-                    v,
-                    &[
-                        "rate_hz",
-                        "rate",
-                        "max_rate_hz",
-                        "rate_limit_hz",
-                        "limit_hz",
-                    ],
-                )
-                .and_then(as_rate),
+                // a rate key that is null: the full rate
+                rate: first(v, &RATE_KEYS).and_then(as_rate).or_else(|| {
+                    RATE_KEYS
+                        .iter()
+                        .any(|k| v.get(*k).is_some_and(Value::is_null))
+                        .then(|| "full".to_string())
+                }),
+                type_name: first(v, &["type", "type_name"]).and_then(as_text),
             })
         };
         match v {
@@ -259,6 +267,7 @@ impl Info {
                         name: s.clone(),
                         layout_hash: None,
                         rate: None,
+                        type_name: None,
                     }),
                     _ => entry(None, t),
                 })
@@ -698,9 +707,10 @@ fn cell_lines(
     for name in &unknown {
         let d = described.iter().find(|d| &d.name == name);
         let count = count_of(name);
+        let type_name = d.and_then(|d| d.type_name.as_deref()).unwrap_or("?");
         lines.push(row(
             name,
-            "? (unknown to this cellctl)",
+            &format!("{type_name} (unknown here)"),
             d.and_then(|d| d.rate.as_deref()).unwrap_or("-"),
             layout(None, d, count),
             &format!("{:.1} Hz", count.map_or(0, |c| c.received) as f64 / seconds),
@@ -782,6 +792,26 @@ mod tests {
         assert_eq!(i.processes().unwrap(), vec![("servo".to_string(), Some(3))]);
         assert_eq!(i.topics()[0].layout_hash, Some(5));
         assert_eq!(i.host(), None);
+        // the gateway's shape: "dqcell" is the version, a null rate is the full rate
+        let i = Info::parse(
+            r#"{ "cell": "lwr", "host": "servo-pc", "dqcell": "0.1.0",
+              "processes": [{ "name": "servo", "pid": 4242, "executable": "dqcell" }],
+              "topics": [{ "name": "state", "key": "dqcell/lwr/state", "type": "dqcell::RobotState/v1",
+                           "size": 1024, "layout_hash": "0123456789abcdef", "rate_hz": 100.0 },
+                         { "name": "status", "rate_hz": null }],
+              "allow_commands": false, "commands": ["operator"], "ros": { "enabled": false } }"#,
+        )
+        .unwrap();
+        assert_eq!(i.version().as_deref(), Some("0.1.0"));
+        assert_eq!(
+            i.processes().unwrap(),
+            vec![("servo".to_string(), Some(4242))]
+        );
+        let t = i.topics();
+        assert_eq!(t[0].layout_hash, Some(0x0123_4567_89ab_cdef));
+        assert_eq!(t[0].rate.as_deref(), Some("100 Hz"));
+        assert_eq!(t[0].type_name.as_deref(), Some("dqcell::RobotState/v1"));
+        assert_eq!(t[1].rate.as_deref(), Some("full"));
         assert!(Info::parse("[1]").is_err());
         assert!(Info::parse("nope").is_err());
     }
@@ -790,7 +820,7 @@ mod tests {
     fn a_cell_listed_remotely_marks_foreign_layouts_and_the_never_exported() {
         let info = Info::parse(
             r#"{"host": "h", "processes": ["servo"], "topics": [{"name": "state", "rate_hz": 100},
-                {"name": "newer/topic"}]}"#,
+                {"name": "newer/topic", "type": "dqcell::Newer/v1"}]}"#,
         )
         .unwrap();
         let mut counts = BTreeMap::new();
@@ -823,7 +853,7 @@ mod tests {
         assert!(find("status").contains("FOREIGN") && find("status").ends_with("20.0 Hz"));
         assert!(find("robot/command").ends_with("never exported"));
         assert!(find("goal").ends_with("absent"));
-        assert!(find("newer/topic").contains("unknown to this cellctl"));
+        assert!(find("newer/topic").contains("dqcell::Newer/v1 (unknown here)"));
         assert!(lines.iter().any(|l| l == "processes alive: servo (1)"));
         assert!(lines.iter().any(|l| l == "gateway: host h"));
     }
