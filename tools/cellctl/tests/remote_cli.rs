@@ -692,3 +692,45 @@ fn a_bad_remote_exits_2_naming_it_and_offline_commands_refuse_it() {
     let e = text(&out.stderr);
     assert!(e.contains("`cellctl model` works on local files"), "{e}");
 }
+
+#[test]
+fn bridge_serves_a_remote_cell() {
+    use std::io::BufRead;
+    let (_g, remote) = listening("alpha");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args([
+            "--remote", &remote, "bridge", "--cell", "alpha", "--port", "0",
+        ])
+        .args(["--config", "/no/such/cell.toml"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout).lines() {
+            if tx.send(line.unwrap_or_default()).is_err() {
+                break;
+            }
+        }
+    });
+    let line = rx.recv_timeout(Duration::from_secs(20));
+    let _ = child.kill();
+    let _ = child.wait();
+    let line = line.expect("the bridge printed nothing within 20 s");
+    assert!(
+        line.starts_with("bridge: cell \"alpha\" on ws://127.0.0.1:"),
+        "{line}"
+    );
+    // the port it printed is a real one, not the 0 asked for
+    let port: u16 = line
+        .split("ws://127.0.0.1:")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_ne!(port, 0);
+}
