@@ -3,8 +3,7 @@
 //! Offline: `cellctl model` (a robot description at a configuration), `cellctl admittance` (an
 //! admittance law on a scenario), `cellctl experiment`, `cellctl tool-identify`, `cellctl plot`
 //! (a recording). Attached to a running cell (`attach/`): `list`, `echo`, `hz`, `stats`,
-//! `status`, `goal`, `push`, `record`, `bridge`; with `--remote ENDPOINT` the same over Zenoh,
-//! through the cell's gateway (`attach/remote.rs`).
+//! `status`, `goal`, `push`, `record`, `bridge`.
 
 mod admittance_cmd;
 mod attach;
