@@ -91,8 +91,16 @@ pub fn no_cell(name: &str) -> CliError {
 /// Checks that cell `name` runs and attaches to it as a client.
 ///
 /// # Errors
-/// As [`cell_processes`]; iceoryx2's shared memory unusable (1).
+/// As [`cell_processes`]; iceoryx2's shared memory unusable (1); `--remote` given (2): a
+/// command that attaches here directly has no remote form, and must not act on this host's
+/// cell instead.
 pub fn attach(name: &str) -> Result<(Cell, Vec<NodeInfo>), CliError> {
+    if let Some(remote) = remote_endpoint() {
+        return Err(input(format!(
+            "--remote \"{remote}\": this command has no remote form (over Zenoh: list, echo, \
+             hz, stats, status, record, bridge, hold, resume, reset, tare, tool, goal, push)"
+        )));
+    }
     let processes = cell_processes(name)?;
     let cell = Cell::open(name, Process::Client)
         .map_err(|e| CliError::Output(format!("cannot attach to cell \"{name}\": {e}")))?;
