@@ -734,3 +734,34 @@ fn bridge_serves_a_remote_cell() {
         .unwrap();
     assert_ne!(port, 0);
 }
+
+#[test]
+fn a_remote_that_never_answers_exits_3_within_the_open_timeout() {
+    // a TCP listener that takes the connection and says nothing (not Zenoh)
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let stop = Arc::new(AtomicBool::new(false));
+    let holder = {
+        let stop = Arc::clone(&stop);
+        listener.set_nonblocking(true).unwrap();
+        std::thread::spawn(move || {
+            let mut held = Vec::new();
+            while !stop.load(Ordering::SeqCst) {
+                if let Ok((c, _)) = listener.accept() {
+                    held.push(c);
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        })
+    };
+    let remote = format!("tcp/127.0.0.1:{port}");
+    let start = Instant::now();
+    let out = cellctl_within(Duration::from_secs(25), &["--remote", &remote, "status"]);
+    let took = start.elapsed();
+    stop.store(true, Ordering::SeqCst);
+    holder.join().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let e = text(&out.stderr);
+    assert!(e.contains(&remote), "{e}");
+    eprintln!("a silent remote: exit 3 after {took:?}");
+}

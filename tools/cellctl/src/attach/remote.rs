@@ -32,6 +32,9 @@ use crate::CliError;
 /// How long a look-up of the network waits: the cells' liveliness tokens, a cell's `@info`.
 pub const LOOKUP: Duration = Duration::from_secs(3);
 
+/// How long opening the Zenoh session may take (connecting to `--remote`).
+pub const OPEN_TIMEOUT: Duration = Duration::from_secs(10);
+
 /// How long a remote command waits for its gateway's reply.
 pub const COMMAND_TIMEOUT: Duration = Duration::from_secs(5);
 
@@ -58,7 +61,24 @@ fn session_error(remote: &str, e: remote::SessionError) -> CliError {
 /// A bad `--remote` (2), nothing answering there (3).
 pub fn open_session(remote: &str) -> Result<zenoh::Session, CliError> {
     let config = remote::client_config(remote).map_err(|e| session_error(remote, e))?;
-    remote::open(config).map_err(|e| session_error(remote, e))
+    // a host that drops the connection attempts would keep the TCP connect waiting for the
+    // kernel's SYN retries (minutes): give up after OPEN_TIMEOUT (the thread ends with the
+    // process)
+    let (tx, rx) = std::sync::mpsc::sync_channel(1);
+    std::thread::Builder::new()
+        .name("zenoh-open".into())
+        .spawn(move || {
+            let _ = tx.send(remote::open(config));
+        })
+        .map_err(|e| CliError::Output(format!("cannot start the Zenoh session's thread: {e}")))?;
+    match rx.recv_timeout(OPEN_TIMEOUT) {
+        Ok(opened) => opened.map_err(|e| session_error(remote, e)),
+        Err(_) => Err(CliError::NoCell(format!(
+            "cannot open the Zenoh session: no answer at --remote \"{remote}\" within {} s (a \
+             gateway or Zenoh router listening there, reachable from here?)",
+            OPEN_TIMEOUT.as_secs()
+        ))),
+    }
 }
 
 /// The cells on the network: the names of the gateways' liveliness tokens, sorted.
