@@ -431,6 +431,49 @@ fn status_and_stats_read_the_published_messages() {
 }
 
 #[test]
+fn a_gateway_that_leaves_the_network_is_said() {
+    // cellctl connected to alpha's gateway, reading beta's, which is connected to alpha's
+    let (_a, remote) = listening("alpha");
+    let port: u16 = remote.rsplit(':').next().unwrap().parse().unwrap();
+    let g = gateway(Options {
+        connect: Some(port),
+        ..Options::new("beta")
+    });
+    std::thread::sleep(Duration::from_millis(500));
+    let mut child = Command::new(env!("CARGO_BIN_EXE_cellctl"))
+        .args(["--remote", &remote, "echo", "state", "--cell", "beta"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    let mut stderr = child.stderr.take().unwrap();
+    let out = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = stdout.read_to_end(&mut v);
+        v
+    });
+    let err = std::thread::spawn(move || {
+        let mut v = Vec::new();
+        let _ = stderr.read_to_end(&mut v);
+        v
+    });
+    std::thread::sleep(Duration::from_secs(2));
+    drop(g);
+    std::thread::sleep(Duration::from_secs(2));
+    let _ = child.kill();
+    let _ = child.wait();
+    let out = text(&out.join().unwrap());
+    let e = text(&err.join().unwrap());
+    assert!(out.lines().count() > 20, "{out}");
+    assert!(
+        e.contains("the gateway of cell \"beta\" left the network"),
+        "{e}"
+    );
+}
+
+#[test]
 fn hz_counts_the_published_rate() {
     let (_g, remote) = listening("alpha");
     let out = cellctl(&[

@@ -327,6 +327,8 @@ fn text_of(bytes: &zenoh::bytes::ZBytes) -> String {
 
 /// A cell behind its gateway, over one Zenoh session.
 pub struct RemoteCell {
+    /// Says on standard error when the gateway's liveliness token goes and comes back.
+    _watch: zenoh::pubsub::Subscriber<()>,
     session: zenoh::Session,
     remote: String,
     name: String,
@@ -345,7 +347,23 @@ impl RemoteCell {
         if !found.contains(name) {
             return Err(no_remote_cell(name, remote, &found));
         }
+        let cell = name.to_string();
+        let watch = session
+            .liveliness()
+            .declare_subscriber(remote::liveliness_key(name))
+            .callback(move |s: Sample| match s.kind() {
+                zenoh::sample::SampleKind::Delete => eprintln!(
+                    "cellctl: the gateway of cell \"{cell}\" left the network (its liveliness \
+                     token is gone): nothing comes until it is back"
+                ),
+                zenoh::sample::SampleKind::Put => {
+                    eprintln!("cellctl: the gateway of cell \"{cell}\" is back")
+                }
+            })
+            .wait()
+            .map_err(|e| CliError::Output(format!("cannot watch the gateway on Zenoh: {e}")))?;
         Ok(RemoteCell {
+            _watch: watch,
             session,
             remote: remote.to_string(),
             name: name.to_string(),
