@@ -87,10 +87,11 @@ fn state(k: u64) -> RobotState {
 }
 
 /// The status the fake gateway publishes beside its `k`-th state: running, servo, admittance
-/// and supervisor alive.
+/// and supervisor alive; stamped on another clock than this host's (a cell host that booted a
+/// second ago), as a remote cell's are.
 fn status(k: u64) -> bus::CellStatus {
     let mut s = bus::CellStatus {
-        header: bus::Header::new(k, bus::monotonic_ns(), true),
+        header: bus::Header::new(k, 1_000_000_000 + k * 10_000_000, true),
         state: bus::CellStatus::RUNNING,
         alive: bus::Process::Servo.bit()
             | bus::Process::Admittance.bit()
@@ -410,6 +411,9 @@ fn status_and_stats_read_the_published_messages() {
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();
     assert_eq!(v["state_name"], "running");
+    // its age is not taken from a timestamp of the cell host's clock
+    let age = v["age_s"].as_f64().unwrap();
+    assert!((0.0..0.5).contains(&age), "{v}");
     assert_eq!(v["cause_text"], "none");
     assert_eq!(
         v["alive_processes"],
@@ -422,6 +426,7 @@ fn status_and_stats_read_the_published_messages() {
         text(&out.stdout)
     );
     assert!(text(&out.stdout).contains("text: running (fake gateway)"));
+    assert!(!text(&out.stdout).contains("STALE"));
     let out = cellctl(&["--remote", &remote, "stats", "--cell", "alpha", "--json"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     let v: Value = serde_json::from_str(text(&out.stdout).trim()).unwrap();

@@ -171,6 +171,18 @@ impl Source {
         }
     }
 
+    /// The age (s) of a message with header `header` that was received at `received`: from
+    /// its timestamp on this host's `CLOCK_MONOTONIC`; remotely, where the timestamp is on the
+    /// cell host's clock, since it was received (a remote subscriber has no history: what it
+    /// receives was just published, give or take the network).
+    #[must_use]
+    pub fn age_s(&self, header: &bus::Header, received: std::time::Instant) -> f64 {
+        match self {
+            Source::Local { .. } => header.age_ns(bus::monotonic_ns()) as f64 * 1e-9,
+            Source::Remote(_) => received.elapsed().as_secs_f64(),
+        }
+    }
+
     /// A subscriber of topic `T`.
     ///
     /// # Errors

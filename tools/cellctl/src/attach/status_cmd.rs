@@ -46,9 +46,9 @@ pub fn run(args: &StatusArgs) -> Result<(), CliError> {
     let cell = source(&args.cell.cell)?;
     let mut sub = cell.subscriber::<CellStatus>()?;
     let start = Instant::now();
-    let status = loop {
+    let (status, received) = loop {
         if let Some(s) = sub.latest()? {
-            break s;
+            break (s, Instant::now());
         }
         if start.elapsed() >= wait || super::stopped() {
             return Err(CliError::Output(format!(
@@ -64,7 +64,7 @@ pub fn run(args: &StatusArgs) -> Result<(), CliError> {
         }
         std::thread::sleep(Duration::from_millis(2));
     };
-    let age_s = status.header.age_ns(bus::monotonic_ns()) as f64 * 1e-9;
+    let age_s = cell.age_s(&status.header, received);
     let alive = processes(status.alive);
     let state = cell_state(status.state);
     let faulted = matches!(status.state, CellStatus::HOLDING | CellStatus::STOPPED);
