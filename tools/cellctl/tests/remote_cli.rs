@@ -560,7 +560,12 @@ fn record_writes_an_mcap_with_the_published_states() {
 #[test]
 fn hold_is_accepted_and_a_goal_refused_with_the_gateways_text() {
     let (g, remote) = listening("alpha");
+    let start = Instant::now();
     let out = cellctl(&["--remote", &remote, "hold", "--cell", "alpha"]);
+    eprintln!(
+        "remote hold over loopback: {:.0} ms, the process's start to its end",
+        start.elapsed().as_secs_f64() * 1e3
+    );
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "{stdout}{}", text(&out.stderr));
     assert!(
