@@ -10,13 +10,19 @@
 //! - `/joints` (`q`, `qd`, `tau` of the joints used), `/errors` (x against x_c, x_c against
 //!   x_d: translation in m, rotation angle in rad), `/stats` (every loop's cycle statistics in
 //!   us) as plottable JSON;
-//! - `/log` (`foxglove.Log`): the supervisor's status, when it changes.
+//! - `/log` (`foxglove.Log`): the supervisor's status, when it changes, and the current one to
+//!   a client when it subscribes.
 //!
-//! Timestamps (`log time` and the transforms' own) are the messages' header timestamps,
-//! `CLOCK_MONOTONIC` in ns, as in `cellctl record`.
+//! Timestamps (`log time`, the transforms' and the logs' own) are UTC ns: the messages' header
+//! timestamps (`CLOCK_MONOTONIC`) plus one offset per run ([`UtcOffset`], in the server info's
+//! metadata), as in `cellctl record`; the JSON payloads keep their monotonic stamps.
+//!
+//! `--rate` paces each channel in the messages' own time ([`Pacer`]): the next send is due one
+//! period after the previous due time, so the delivered rate is the requested one whenever the
+//! topic publishes faster, whatever the 4 ms poll's phase.
 
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use bus::Layout as _;
@@ -24,10 +30,12 @@ use bus::{CellStatus, CompliantReference, Heartbeat, Process, RobotState, Wrench
 use clap::Args;
 use dq::UnitDualQuat;
 use foxglove::messages::{FrameTransform, FrameTransforms, Log, Quaternion, Timestamp, Vector3};
-use foxglove::{Channel, Context, RawChannel, Schema};
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema};
 use serde_json::{Value, json};
 
 use super::decode::Decode;
+use super::record_cmd::UtcOffset;
 use super::{AnyMessage, CellArg, POLL, attach, input};
 use crate::CliError;
 
@@ -39,7 +47,10 @@ cellctl bridge --port 9000 --rate 30 --cell test1\n\n\
 Channels: /tf (x, x_c, x_d and the arm's joint frames link0..link7, parent frame world), \
 /state, /reference, /wrench (the bus messages as JSON, as `cellctl record` writes them), \
 /joints, /errors, /stats (plottable JSON), /log (the supervisor's status when it changes). \
-Timestamps are the messages' header timestamps (CLOCK_MONOTONIC, ns). The bridge only \
+Timestamps are UTC ns: the messages' header timestamps (CLOCK_MONOTONIC, kept in the JSON \
+payloads) plus one offset per run, given in the server info's metadata \
+(monotonic_to_utc_offset_ns). --rate paces in the messages' own time. A client that subscribes \
+to /log gets the current status at once. The bridge only \
 subscribes: a slow bridge or client loses samples, the cell never waits for it.\n\n\
 Exit status: 0 ok (Ctrl-C), 1 the server or shared memory failed (the port is taken), 2 bad \
 input, 3 no such cell.")]
@@ -119,9 +130,91 @@ pub fn pose_error(a: &UnitDualQuat, b: &UnitDualQuat) -> Value {
     json!({"xyz_m": [d[0], d[1], d[2]], "norm_m": d.norm(), "angle_rad": angle})
 }
 
+/// Paces one channel at a rate in the messages' own time (their header stamps, ns): a message
+/// is sent when its stamp reaches the due time, and the next due time is the previous one plus
+/// the period (not the send's time plus the period, which loses up to a poll per period). After
+/// a stall of more than one period the schedule is re-anchored at the message that ends it (no
+/// burst to catch up), and a stamp more than a period before the due time (the stamps went back:
+/// a restarted publisher) re-anchors it too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Pacer {
+    period_ns: u64,
+    next_ns: Option<u64>,
+}
+
+impl Pacer {
+    /// At most `rate_hz` messages a second; 0 (or not a positive finite number): every message.
+    #[must_use]
+    pub fn new(rate_hz: f64) -> Pacer {
+        let period_ns = if rate_hz.is_finite() && rate_hz > 0.0 {
+            // saturates for rates below 1e-10 Hz: one message, then none for 584 years
+            (1e9 / rate_hz).round() as u64
+        } else {
+            0
+        };
+        Pacer {
+            period_ns,
+            next_ns: None,
+        }
+    }
+
+    /// True iff the message stamped `t_ns` is to be sent (and then the schedule moves on).
+    pub fn due(&mut self, t_ns: u64) -> bool {
+        let period = self.period_ns;
+        if period == 0 {
+            return true;
+        }
+        let next = match self.next_ns {
+            Some(next) if t_ns < next => {
+                if next - t_ns <= period {
+                    return false;
+                }
+                // the stamps went back
+                t_ns.saturating_add(period)
+            }
+            Some(next) => {
+                let after = next.saturating_add(period);
+                if t_ns >= after {
+                    t_ns.saturating_add(period)
+                } else {
+                    after
+                }
+            }
+            None => t_ns.saturating_add(period),
+        };
+        self.next_ns = Some(next);
+        true
+    }
+}
+
+/// The supervisor's last status as logged, for a client that subscribes to `/log` later.
+type LastLog = Arc<Mutex<Option<(Log, u64)>>>;
+
+/// Sends the current status to each client as it subscribes to `/log`, so that a late client's
+/// Log panel shows the cell's state at once, not only from its next change.
+struct LateJoiner {
+    log: Arc<Channel<Log>>,
+    last: LastLog,
+}
+
+impl ServerListener for LateJoiner {
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        if channel.topic() != "/log" {
+            return;
+        }
+        let (Some(sink), Ok(last)) = (client.sink_id(), self.last.lock()) else {
+            return;
+        };
+        if let Some((log, t)) = last.as_ref() {
+            self.log
+                .log_with_meta_to_sink(log, PartialMetadata::with_log_time(*t), Some(sink));
+        }
+    }
+}
+
 struct Channels {
     tf: Channel<FrameTransforms>,
-    log: Channel<Log>,
+    log: Arc<Channel<Log>>,
     json: HashMap<&'static str, Arc<RawChannel>>,
 }
 
@@ -142,7 +235,7 @@ fn json_channel(
 
 impl Channels {
     fn new(ctx: &Arc<Context>) -> Result<Channels, CliError> {
-        use super::jsonschema::{message_schema, schema_of};
+        use super::jsonschema::message_schema;
         let mut json = HashMap::new();
         json.insert(
             "/state",
@@ -171,41 +264,21 @@ impl Channels {
                 &message_schema::<WrenchState>(),
             )?,
         );
-        let state = RobotState {
-            n: 1,
-            ..RobotState::default()
-        };
         json.insert(
             "/joints",
-            json_channel(
-                ctx,
-                "/joints",
-                "dqcell.bridge.Joints",
-                &schema_of(&joints(&state)),
-            )?,
+            json_channel(ctx, "/joints", "dqcell.bridge.Joints", &joints_schema())?,
         );
-        let x = UnitDualQuat::IDENTITY;
         json.insert(
             "/errors",
-            json_channel(
-                ctx,
-                "/errors",
-                "dqcell.bridge.Errors",
-                &schema_of(&errors(&x, &x, &x, 0, 0)),
-            )?,
+            json_channel(ctx, "/errors", "dqcell.bridge.Errors", &errors_schema())?,
         );
         json.insert(
             "/stats",
-            json_channel(
-                ctx,
-                "/stats",
-                "dqcell.bridge.Stats",
-                &json!({"type": "object"}),
-            )?,
+            json_channel(ctx, "/stats", "dqcell.bridge.Stats", &stats_schema())?,
         );
         Ok(Channels {
             tf: ctx.channel_builder("/tf").build::<FrameTransforms>(),
-            log: ctx.channel_builder("/log").build::<Log>(),
+            log: Arc::new(ctx.channel_builder("/log").build::<Log>()),
             json,
         })
     }
@@ -218,6 +291,61 @@ impl Channels {
             c.log_with_meta(&bytes, foxglove::PartialMetadata::with_log_time(ns));
         }
     }
+}
+
+/// The schema of `/joints`: `q`, `qd`, `tau` of 0 up to [`bus::MAX_JOINTS`] joints (as many as
+/// the state's `n` says, at most the capacity), and the state's sequence.
+#[must_use]
+pub fn joints_schema() -> Value {
+    let fullest = RobotState {
+        n: bus::MAX_JOINTS as u32,
+        ..RobotState::default()
+    };
+    titled(
+        super::jsonschema::schema_up_to(&joints(&fullest)),
+        "dqcell.bridge.Joints",
+        "q, qd, tau of the joints the state uses (rad, rad/s, N m), and its sequence",
+    )
+}
+
+/// The schema of `/stats`: per loop (`servo`, `admittance`, `supervisor`, `sim`; a loop not
+/// heard from yet is left out) its cycle statistics in us, as [`cycle_us`] writes them.
+#[must_use]
+pub fn stats_schema() -> Value {
+    let one = super::jsonschema::schema_of(&cycle_us(&bus::CycleStats::default()));
+    let mut props = serde_json::Map::new();
+    for p in Process::ALL {
+        props.insert(p.name().to_string(), one.clone());
+    }
+    titled(
+        json!({"type": "object", "properties": props, "additionalProperties": false}),
+        "dqcell.bridge.Stats",
+        "once a second, every loop's cycle statistics (lateness and compute percentiles in us)",
+    )
+}
+
+/// The schema of `/errors`.
+#[must_use]
+pub fn errors_schema() -> Value {
+    let x = UnitDualQuat::IDENTITY;
+    titled(
+        super::jsonschema::schema_of(&errors(&x, &x, &x, 0, 0)),
+        "dqcell.bridge.Errors",
+        "x against x_c (tracking) and x_c against x_d (compliance): translation in m, rotation \
+         angle in rad",
+    )
+}
+
+fn titled(mut s: Value, title: &str, description: &str) -> Value {
+    if let Value::Object(m) = &mut s {
+        m.insert(
+            "$schema".into(),
+            json!("https://json-schema.org/draft/2020-12/schema"),
+        );
+        m.insert("title".into(), json!(title));
+        m.insert("description".into(), json!(description));
+    }
+    s
 }
 
 fn joints(s: &RobotState) -> Value {
@@ -262,7 +390,8 @@ fn cycle_us(c: &bus::CycleStats) -> Value {
     })
 }
 
-fn status_log(s: &CellStatus) -> Log {
+/// The status as a log entry stamped `t_ns` (UTC).
+fn status_log(s: &CellStatus, t_ns: u64) -> Log {
     use foxglove::messages::log::Level;
     let level = match s.state {
         CellStatus::RUNNING => Level::Info,
@@ -284,7 +413,7 @@ fn status_log(s: &CellStatus) -> Log {
         super::decode::processes(s.alive).join(", ")
     ));
     Log {
-        timestamp: Some(stamp(s.header.timestamp_ns)),
+        timestamp: Some(stamp(t_ns)),
         level: level as i32,
         message,
         name: "supervisor".to_string(),
@@ -301,15 +430,15 @@ struct Arm {
 }
 
 impl Arm {
-    /// `world` to `link<i>` for every joint frame at the joints of `s` (none if they do not fit
-    /// the description; said once).
-    fn frames(&mut self, s: &RobotState, out: &mut Vec<FrameTransform>) {
+    /// `world` to `link<i>` for every joint frame at the joints of `s`, stamped `t_ns` (none if
+    /// they do not fit the description; said once).
+    fn frames(&mut self, s: &RobotState, t_ns: u64, out: &mut Vec<FrameTransform>) {
         let n = (s.n as usize).min(bus::MAX_JOINTS);
         match model::kinematics::forward_kinematics(&self.chain, &mut self.data, &s.q[..n]) {
             Ok(_) => {
                 let mut i = 0;
                 while let Some(k) = self.data.joint_frame(i) {
-                    out.push(transform(&format!("link{i}"), k, s.header.timestamp_ns));
+                    out.push(transform(&format!("link{i}"), k, t_ns));
                     i += 1;
                 }
             }
@@ -337,11 +466,7 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
             args.rate
         )));
     }
-    let min_interval = if args.rate > 0.0 {
-        Duration::from_secs_f64(1.0 / args.rate)
-    } else {
-        Duration::ZERO
-    };
+    let pacer = Pacer::new(args.rate);
     let mut arm = match super::goal_cmd::serial_chain_of(&args.config) {
         Ok(chain) => {
             let data = model::ChainData::new(&chain);
@@ -369,8 +494,16 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
 
     let ctx = Context::new();
     let channels = Channels::new(&ctx)?;
+    // one offset for the whole run, taken before the first message is sent
+    let utc = UtcOffset::measure();
+    let last_log: LastLog = Arc::new(Mutex::new(None));
     let server = foxglove::WebSocketServer::new()
         .name(format!("dqcell cell {name}"))
+        .server_info(utc.metadata().into_iter().collect())
+        .listener(Arc::new(LateJoiner {
+            log: Arc::clone(&channels.log),
+            last: Arc::clone(&last_log),
+        }))
         .bind(args.host.clone(), args.port)
         .context(&ctx)
         .start_blocking()
@@ -391,21 +524,12 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
     let mut last_ref: Option<CompliantReference> = None;
     let mut last_status: Option<(u32, u32, String)> = None;
     let mut stats: serde_json::Map<String, Value> = serde_json::Map::new();
-    let mut next_pub: HashMap<&'static str, Instant> = HashMap::new();
+    let mut pacers: HashMap<&'static str, Pacer> = HashMap::new();
     let mut next_stats = Instant::now();
     let mut pending: Vec<Box<dyn AnyMessage>> = Vec::new();
     let mut frames: Vec<FrameTransform> = Vec::new();
     let mut warned_pose = false;
-    let mut due = |key: &'static str| {
-        let now = Instant::now();
-        match next_pub.get(key) {
-            Some(t) if now < *t => false,
-            _ => {
-                next_pub.insert(key, now + min_interval);
-                true
-            }
-        }
-    };
+    let mut due = |key: &'static str, t_ns: u64| pacers.entry(key).or_insert(pacer).due(t_ns);
     while !super::stopped() {
         for sub in &mut subs {
             pending.clear();
@@ -415,10 +539,10 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                 if let Some(s) = any_msg.downcast_ref::<RobotState>() {
                     last_state = Some(*s);
                     stats.insert("servo".into(), cycle_us(&s.cycle));
-                    if !s.header.is_valid() || !due("state") {
+                    if !s.header.is_valid() || !due("state", s.header.timestamp_ns) {
                         continue;
                     }
-                    let ns = s.header.timestamp_ns;
+                    let ns = utc.utc(s.header.timestamp_ns);
                     channels.json("/state", &Decode::json(s), ns);
                     channels.json("/joints", &joints(s), ns);
                     // a state whose pose is no pose has no frames and no errors; a reference
@@ -439,7 +563,7 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                             frames.push(transform("x_d", x_d, ns));
                         }
                         if let Some(a) = arm.as_mut() {
-                            a.frames(s, &mut frames);
+                            a.frames(s, ns, &mut frames);
                         }
                         channels.tf.log_with_time(
                             &FrameTransforms {
@@ -457,23 +581,27 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                     }
                 } else if let Some(r) = any_msg.downcast_ref::<CompliantReference>() {
                     last_ref = Some(*r);
-                    if due("reference") {
-                        channels.json("/reference", &Decode::json(r), r.header.timestamp_ns);
+                    if due("reference", r.header.timestamp_ns) {
+                        let ns = utc.utc(r.header.timestamp_ns);
+                        channels.json("/reference", &Decode::json(r), ns);
                     }
                 } else if let Some(w) = any_msg.downcast_ref::<WrenchState>() {
-                    if due("wrench") {
-                        channels.json("/wrench", &Decode::json(w), w.header.timestamp_ns);
+                    if due("wrench", w.header.timestamp_ns) {
+                        let ns = utc.utc(w.header.timestamp_ns);
+                        channels.json("/wrench", &Decode::json(w), ns);
                     }
                 } else if let Some(s) = any_msg.downcast_ref::<CellStatus>() {
                     let key = (s.state, s.cause, s.text().to_string());
                     if last_status.as_ref() != Some(&key) {
-                        // logged once per change; a client that connects later sees the next
-                        channels
-                            .log
-                            .log_with_time(&status_log(s), s.header.timestamp_ns);
-                        if channels.log.has_sinks() {
-                            last_status = Some(key);
+                        // logged once per change; a client that subscribes later gets the last
+                        // one then (LateJoiner)
+                        let ns = utc.utc(s.header.timestamp_ns);
+                        let log = status_log(s, ns);
+                        channels.log.log_with_time(&log, ns);
+                        if let Ok(mut last) = last_log.lock() {
+                            *last = Some((log, ns));
                         }
+                        last_status = Some(key);
                     }
                 } else if let Some(h) = any_msg.downcast_ref::<Heartbeat>()
                     && let Some(p) = h.sender().filter(|p| *p != Process::Servo)
@@ -484,7 +612,7 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
         }
         if Instant::now() >= next_stats && !stats.is_empty() {
             let ns = last_state.map_or_else(bus::monotonic_ns, |s| s.header.timestamp_ns);
-            channels.json("/stats", &Value::Object(stats.clone()), ns);
+            channels.json("/stats", &Value::Object(stats.clone()), utc.utc(ns));
             next_stats = Instant::now() + Duration::from_secs(1);
         }
         // every pass drains the queues; the next one comes a poll later, whatever this one found
@@ -529,6 +657,158 @@ mod tests {
         assert!(z["angle_rad"].as_f64().unwrap() < 1e-6);
     }
 
+    /// The messages a pacer at `rate` lets through of a topic stamped `stamps` (ns), and the
+    /// rate they make over the stamps' span.
+    fn paced(rate: f64, stamps: &[u64]) -> (Vec<u64>, f64) {
+        let mut p = Pacer::new(rate);
+        let sent: Vec<u64> = stamps.iter().copied().filter(|t| p.due(*t)).collect();
+        let span = (stamps[stamps.len() - 1] - stamps[0]) as f64 * 1e-9;
+        let hz = sent.len() as f64 / span;
+        (sent, hz)
+    }
+
+    /// A pseudo-random sequence in [0, 1) (xorshift), for jittered stamps.
+    fn jitter(n: usize) -> Vec<f64> {
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_pacer_keeps_the_rate_of_a_faster_topic() {
+        // a 1 kHz topic with up to 0.3 ms of jitter, 20 s; and a lockstep-like one of uneven
+        // intervals (0.1 to 0.5 ms)
+        let j = jitter(20_000);
+        let steady: Vec<u64> = (0..20_000u64)
+            .map(|k| 1_000_000_000 + k * 1_000_000 + (j[k as usize] * 300_000.0) as u64)
+            .collect();
+        let mut t = 5_000_000_000u64;
+        let uneven: Vec<u64> = j
+            .iter()
+            .map(|u| {
+                t += 100_000 + (u * 400_000.0) as u64;
+                t
+            })
+            .collect();
+        for stamps in [&steady, &uneven] {
+            for rate in [50.0, 100.0, 200.0, 333.0] {
+                let (sent, hz) = paced(rate, stamps);
+                assert!((hz / rate - 1.0).abs() < 0.005, "{rate} Hz: {hz} Hz");
+                // evenly: no interval below a period less the topic's own spacing
+                let min = sent.windows(2).map(|w| w[1] - w[0]).min().unwrap();
+                assert!(min as f64 >= 1e9 / rate - 1.3e6, "{rate} Hz: {min} ns");
+            }
+        }
+        // the old schedule (next = the send's time + the period, checked at 4 ms polls) is what
+        // the issue measured: 200 Hz gave about 125
+        let mut next = 0u64;
+        let mut old = 0;
+        for poll in (0..20_000_000_000u64).step_by(4_300_000) {
+            if poll >= next {
+                old += 1;
+                next = poll + 5_000_000;
+            }
+        }
+        let old_hz = old as f64 / 20.0;
+        assert!(old_hz < 130.0, "{old_hz}");
+    }
+
+    #[test]
+    fn the_pacer_sends_all_of_a_slower_topic_and_does_not_burst_after_a_stall() {
+        // 50 Hz asked of a 20 Hz topic: every message
+        let slow: Vec<u64> = (0..100u64).map(|k| k * 50_000_000).collect();
+        let (sent, _) = paced(50.0, &slow);
+        assert_eq!(sent.len(), slow.len());
+        // 100 Hz of a 1 kHz topic that stalls for 0.5 s: after the stall the first message
+        // goes, then one per 10 ms again (no catching up)
+        let mut stamps: Vec<u64> = (0..1000u64).map(|k| k * 1_000_000).collect();
+        stamps.extend((1500..2500u64).map(|k| k * 1_000_000));
+        let (sent, _) = paced(100.0, &stamps);
+        let after: Vec<u64> = sent
+            .iter()
+            .copied()
+            .filter(|t| *t >= 1_500_000_000)
+            .collect();
+        assert_eq!(after[0], 1_500_000_000);
+        assert!(
+            after.windows(2).all(|w| w[1] - w[0] == 10_000_000),
+            "{after:?}"
+        );
+        assert_eq!(after.len(), 100);
+        // stamps that go back (a restarted publisher) start a new schedule
+        let mut p = Pacer::new(10.0);
+        assert!(p.due(5_000_000_000));
+        assert!(!p.due(5_050_000_000));
+        assert!(p.due(1_000_000_000));
+        assert!(!p.due(1_050_000_000));
+        assert!(p.due(1_100_000_000));
+        // 0: every message
+        let mut all = Pacer::new(0.0);
+        assert!((0..10).all(|k| all.due(k)));
+    }
+
+    fn violations(schema: &Value, v: &Value) -> Vec<String> {
+        let validator = ::jsonschema::validator_for(schema).unwrap();
+        validator.iter_errors(v).map(|e| e.to_string()).collect()
+    }
+
+    #[test]
+    fn the_bridges_own_channels_validate_against_their_schemas() {
+        let joints_s = joints_schema();
+        for n in [0u32, 1, 6, 7, 8, 1_000_000] {
+            let s = RobotState {
+                n,
+                q: [0.5; bus::MAX_JOINTS],
+                ..RobotState::default()
+            };
+            let v = joints(&s);
+            let e = violations(&joints_s, &v);
+            assert!(e.is_empty(), "n = {n}: {e:?}");
+            let want = (n as usize).min(bus::MAX_JOINTS);
+            assert_eq!(v["q"].as_array().unwrap().len(), want);
+        }
+        let mut eight = joints(&RobotState::default());
+        eight["q"] = json!(vec![0.0; 8]);
+        assert!(!violations(&joints_s, &eight).is_empty());
+
+        let stats_s = stats_schema();
+        let c = bus::CycleStats {
+            cycles: 1000,
+            overruns: 2,
+            lateness_p50_ns: 12_000,
+            lateness_p99_ns: 40_000,
+            lateness_max_ns: 90_000,
+            compute_p50_ns: 3_000,
+            compute_p99_ns: 8_000,
+            compute_max_ns: 20_000,
+        };
+        let mut stats = serde_json::Map::new();
+        assert!(violations(&stats_s, &Value::Object(stats.clone())).is_empty());
+        for p in ["servo", "admittance", "supervisor", "sim"] {
+            stats.insert(p.into(), cycle_us(&c));
+            assert!(violations(&stats_s, &Value::Object(stats.clone())).is_empty());
+        }
+        assert_eq!(
+            stats_s["properties"]["servo"]["properties"]["lateness_p99_us"]["type"],
+            "number"
+        );
+        stats.insert("nobody".into(), cycle_us(&c));
+        assert!(!violations(&stats_s, &Value::Object(stats)).is_empty());
+
+        let x = UnitDualQuat::from_rotation_translation(
+            &UnitQuat::exp(&Vec3::new(0.1, 0.2, 0.0)),
+            &Vec3::new(0.3, 0.0, 0.1),
+        );
+        let e = errors(&x, &UnitDualQuat::IDENTITY, &x, 4, 5);
+        assert!(violations(&errors_schema(), &e).is_empty());
+    }
+
     #[test]
     fn a_hold_is_a_warning() {
         let mut s = CellStatus {
@@ -539,7 +819,7 @@ mod tests {
             ..CellStatus::default()
         };
         s.set_text("force limit");
-        let l = status_log(&s);
+        let l = status_log(&s, 0);
         assert_eq!(l.level, foxglove::messages::log::Level::Warning as i32);
         assert!(
             l.message.contains("force limit") && l.message.contains("limit 150"),

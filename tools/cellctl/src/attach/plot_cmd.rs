@@ -20,7 +20,8 @@ Series: pose (the measured end-effector translation, /state), reference (x_c, /r
 goal (x_d, /reference), wrench (the compensated force and moment, /wrench), joints (q, /state). \
 One PNG per quantity: pose, reference and goal share one plot (m); the first quantity goes to \
 FILE.png, each further one beside it as FILE-wrench.png, FILE-joints.png. Time is the \
-messages' header timestamps, from the first message plotted. The paths written are printed.\n\n\
+messages' header timestamps (CLOCK_MONOTONIC, in the payloads; not the files' UTC log times), \
+from the first message plotted. The paths written are printed.\n\n\
 Exit status: 0 ok, 1 a plot could not be written, 2 bad input (not an MCAP file, a topic the \
 series need is not in it, an unknown series).")]
 pub struct PlotArgs {
@@ -133,7 +134,9 @@ pub fn parse_series(text: &str) -> Result<Vec<SeriesKind>, CliError> {
     Ok(out)
 }
 
-/// The messages of the recorded topics the plot needs: `(publish time ns, JSON)` per topic.
+/// The messages of the recorded topics the plot needs: `(time ns, JSON)` per topic, the time
+/// being the payload's `header.timestamp_ns` (`CLOCK_MONOTONIC`; the MCAP publish time, UTC
+/// since issue 19, only for a message without one).
 #[derive(Debug, Default)]
 pub struct Recording {
     /// Channel topics in the file (for messages).
@@ -200,14 +203,22 @@ pub fn read_recording(path: &Path) -> Result<Recording, CliError> {
                 m.channel.topic
             ))
         })?;
-        let t = if m.publish_time != 0 {
-            m.publish_time
-        } else {
-            m.log_time
-        };
-        list.push((t, v));
+        list.push((message_time(&v, m.publish_time, m.log_time), v));
     }
     Ok(rec)
+}
+
+/// A message's time: its payload's monotonic stamp (so that a file whose log and publish times
+/// are UTC, and one of an older `cellctl` whose times were monotonic, plot alike), else its
+/// publish time, else its log time.
+fn message_time(v: &Value, publish_time: u64, log_time: u64) -> u64 {
+    v["header"]["timestamp_ns"]
+        .as_u64()
+        .unwrap_or(if publish_time != 0 {
+            publish_time
+        } else {
+            log_time
+        })
 }
 
 fn translation(v: &Value, key: &str) -> Option<[f64; 3]> {
@@ -483,6 +494,62 @@ mod tests {
         let v = serde_json::json!({"pose": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], "x": [1.0, 0.0, 0.0, 0.0, 0.5, 0.1, 0.0, 0.0]});
         assert!(translation(&v, "pose").is_none());
         assert!(translation(&v, "x").is_none());
+    }
+
+    #[test]
+    fn a_utc_recordings_time_axis_starts_at_0() {
+        // a file as `record` writes it since issue 19: log and publish times UTC (stamp + an
+        // offset of 56 years), the payloads' stamps monotonic (from 1000 s since boot)
+        let dir = std::env::temp_dir().join(format!("cellctl-plot-utc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("utc.mcap");
+        let offset = 1_766_000_000_000_000_000u64;
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .create(std::io::BufWriter::new(
+                std::fs::File::create(&path).unwrap(),
+            ))
+            .unwrap();
+        let schema = w.add_schema("s", "jsonschema", b"{}").unwrap();
+        let channel = w
+            .add_channel(schema, "/state", "json", &std::collections::BTreeMap::new())
+            .unwrap();
+        for k in 0..5u64 {
+            let stamp = 1_000_000_000_000 + k * 250_000_000;
+            let s = bus::RobotState {
+                header: bus::Header::new(k + 1, stamp, true),
+                n: 7,
+                q: [0.1 * k as f64; bus::MAX_JOINTS],
+                pose: [1.0, 0.0, 0.0, 0.0, 0.0, 0.05 * k as f64, 0.0, 0.0],
+                ..bus::RobotState::default()
+            };
+            let data = serde_json::to_vec(&super::super::decode::Decode::json(&s)).unwrap();
+            let header = mcap::records::MessageHeader {
+                channel_id: channel,
+                sequence: k as u32 + 1,
+                log_time: stamp + offset,
+                publish_time: stamp + offset,
+            };
+            w.write_to_known_channel(&header, &data).unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let rec = read_recording(&path).unwrap();
+        assert_eq!(rec.state.len(), 5);
+        assert_eq!(rec.state[0].0, 1_000_000_000_000);
+        let figs = figures(&rec, &[SeriesKind::Pose, SeriesKind::Joints], 0, 100).unwrap();
+        for f in &figs {
+            for (label, pts) in &f.curves {
+                assert_eq!(pts[0].0, 0.0, "{label}");
+                assert!((pts[4].0 - 1.0).abs() < 1e-12, "{label}: {:?}", pts[4]);
+            }
+        }
+        // x = 2 * 0.05 * k along x
+        assert!((figs[0].curves[0].1[4].1 - 0.4).abs() < 1e-12);
+        // a message without a payload stamp falls back on its publish, then its log time
+        assert_eq!(message_time(&serde_json::json!({}), 7, 9), 7);
+        assert_eq!(message_time(&serde_json::json!({}), 0, 9), 9);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

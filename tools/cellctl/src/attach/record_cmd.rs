@@ -77,7 +77,6 @@ impl TopicTally {
 enum Item {
     Message {
         topic: usize,
-        receive_ns: u64,
         msg: Box<dyn AnyMessage>,
     },
     /// The last item: the tallies for the file's metadata.
@@ -94,18 +93,88 @@ pub fn channel_topic(name: &str) -> String {
     format!("/{name}")
 }
 
-/// The offset from `CLOCK_MONOTONIC` to the wall clock, ns.
-fn realtime_minus_monotonic_ns() -> i128 {
-    let wall = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i128);
-    wall - i128::from(bus::monotonic_ns())
+/// The name of the metadata record that says how a file's (and the bridge's) times were made.
+pub const CLOCK_METADATA: &str = "dqcell";
+
+/// One run's offset from the messages' `CLOCK_MONOTONIC` stamps to UTC: a message stamped `t`
+/// (ns since boot) is logged at `t + ns` (ns since 1970, UTC), in `record`'s MCAP log and
+/// publish times and in the bridge's message times; `t` itself stays in the payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct UtcOffset {
+    /// UTC minus `CLOCK_MONOTONIC`, ns (0: the times are the monotonic stamps themselves).
+    pub ns: u64,
+    /// Half the interval between the two monotonic readings around the wall-clock one, ns:
+    /// how far the offset can be from the true one.
+    pub uncertainty_ns: u64,
+}
+
+impl UtcOffset {
+    /// How the offset was taken, for the metadata (`clock_source`).
+    pub const SOURCE: &'static str = "CLOCK_REALTIME - CLOCK_MONOTONIC, read back to back once \
+                                      at start (best of 5 readings)";
+
+    /// Measures it: `CLOCK_REALTIME` (`SystemTime::now`) between two readings of
+    /// `CLOCK_MONOTONIC` (`bus::monotonic_ns`), five times; the tightest pair is kept. A wall
+    /// clock that reads before the monotonic one (not set) gives 0: monotonic times, as before.
+    #[must_use]
+    pub fn measure() -> UtcOffset {
+        let mut best = UtcOffset {
+            ns: 0,
+            uncertainty_ns: u64::MAX,
+        };
+        for _ in 0..5 {
+            let before = bus::monotonic_ns();
+            let wall = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+            let after = bus::monotonic_ns();
+            let half = after.saturating_sub(before) / 2;
+            if half < best.uncertainty_ns {
+                best = UtcOffset {
+                    ns: wall.saturating_sub(before.saturating_add(half)),
+                    uncertainty_ns: half,
+                };
+            }
+        }
+        best
+    }
+
+    /// The UTC time of monotonic stamp `monotonic_ns`.
+    #[must_use]
+    pub fn utc(&self, monotonic_ns: u64) -> u64 {
+        monotonic_ns.saturating_add(self.ns)
+    }
+
+    /// The metadata that records it: `monotonic_to_utc_offset_ns`, `clock_source`,
+    /// `uncertainty_ns`, and what the times are.
+    #[must_use]
+    pub fn metadata(&self) -> BTreeMap<String, String> {
+        BTreeMap::from([
+            (
+                "monotonic_to_utc_offset_ns".to_string(),
+                self.ns.to_string(),
+            ),
+            ("clock_source".to_string(), Self::SOURCE.to_string()),
+            (
+                "uncertainty_ns".to_string(),
+                self.uncertainty_ns.to_string(),
+            ),
+            (
+                "times".to_string(),
+                "log and publish time = the payload's header.timestamp_ns (CLOCK_MONOTONIC) + \
+                 monotonic_to_utc_offset_ns: UTC ns; the payloads' stamps are unchanged"
+                    .to_string(),
+            ),
+        ])
+    }
 }
 
 struct McapOut {
     writer: mcap::Writer<BufWriter<File>>,
     channels: Vec<u16>,
     path: PathBuf,
+    /// Added to every log and publish time (zero unless [`McapOut::in_utc`]).
+    offset: UtcOffset,
 }
 
 fn file_error(path: &Path, e: impl std::fmt::Display) -> CliError {
@@ -160,22 +229,29 @@ impl McapOut {
             writer,
             channels,
             path: path.to_path_buf(),
+            offset: UtcOffset::default(),
         })
     }
 
-    fn write(
-        &mut self,
-        topic: usize,
-        receive_ns: u64,
-        msg: &dyn AnyMessage,
-    ) -> Result<(), CliError> {
+    /// Times from now on in UTC: `offset` added to every log and publish time.
+    fn in_utc(mut self, offset: UtcOffset) -> McapOut {
+        self.offset = offset;
+        self
+    }
+
+    /// Writes `msg` at log time `log_ns` (monotonic; `run` gives the message's own stamp) and
+    /// publish time its header's stamp, both plus the offset.
+    fn write(&mut self, topic: usize, log_ns: u64, msg: &dyn AnyMessage) -> Result<(), CliError> {
         let data = serde_json::to_vec(&msg.json()).map_err(|e| file_error(&self.path, e))?;
+        let channel_id = *self.channels.get(topic).ok_or_else(|| {
+            CliError::Output(format!("{}: no channel {topic}", self.path.display()))
+        })?;
         let header = mcap::records::MessageHeader {
-            channel_id: self.channels[topic],
+            channel_id,
             // the publisher's own counter (the low 32 bits), so that a reader sees the gaps
             sequence: msg.header().sequence as u32,
-            log_time: receive_ns,
-            publish_time: msg.header().timestamp_ns,
+            log_time: self.offset.utc(log_ns),
+            publish_time: self.offset.utc(msg.header().timestamp_ns),
         };
         self.writer
             .write_to_known_channel(&header, &data)
@@ -190,7 +266,18 @@ impl McapOut {
     ) -> Result<(), CliError> {
         let mut meta = BTreeMap::from([
             ("cell".to_string(), cell.to_string()),
-            ("clock".to_string(), "CLOCK_MONOTONIC".to_string()),
+            (
+                "clock".to_string(),
+                if self.offset.ns == 0 {
+                    "CLOCK_MONOTONIC".to_string()
+                } else {
+                    format!(
+                        "UTC: CLOCK_MONOTONIC + {} ns (metadata record \"{CLOCK_METADATA}\"); \
+                         the payloads' stamps CLOCK_MONOTONIC",
+                        self.offset.ns
+                    )
+                },
+            ),
             (
                 "realtime_minus_monotonic_ns".to_string(),
                 offset_ns.to_string(),
@@ -223,6 +310,12 @@ impl McapOut {
             })
             .map_err(|e| file_error(&self.path, e))?;
         self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: CLOCK_METADATA.to_string(),
+                metadata: self.offset.metadata(),
+            })
+            .map_err(|e| file_error(&self.path, e))?;
+        self.writer
             .finish()
             .map_err(|e| file_error(&self.path, e))?;
         let mut inner = self.writer.into_inner();
@@ -246,15 +339,12 @@ fn writer_thread(
     let mut first_error = None;
     for item in rx {
         match item {
-            Item::Message {
-                topic,
-                receive_ns,
-                msg,
-            } => {
+            Item::Message { topic, msg } => {
                 if first_error.is_some() {
                     continue;
                 }
-                match out.write(topic, receive_ns, msg.as_ref()) {
+                // logged at its own stamp: log time - offset = header.timestamp_ns, exactly
+                match out.write(topic, msg.header().timestamp_ns, msg.as_ref()) {
                     Ok(()) => written[topic] += 1,
                     Err(e) => first_error = Some(e),
                 }
@@ -359,8 +449,10 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     for t in &topics {
         subs.push(super::subscribe_any(&cell, t)?);
     }
-    let out = McapOut::create(&args.output, &name, &topics)?;
-    let offset_ns = realtime_minus_monotonic_ns();
+    // one offset for the whole run, taken before the first message is written
+    let utc = UtcOffset::measure();
+    let out = McapOut::create(&args.output, &name, &topics)?.in_utc(utc);
+    let offset_ns = i128::from(utc.ns);
     let (tx, rx): (SyncSender<Item>, Receiver<Item>) = sync_channel(QUEUE);
     let cell_name = name.clone();
     let writer = std::thread::Builder::new()
@@ -386,16 +478,11 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
             if pending.is_empty() {
                 continue;
             }
-            let receive_ns = bus::monotonic_ns();
             let tally = &mut tallies[k];
             for msg in pending.drain(..) {
                 tally.received += 1;
                 tally.gaps.see(msg.stream(), msg.header().sequence);
-                match tx.try_send(Item::Message {
-                    topic: k,
-                    receive_ns,
-                    msg,
-                }) {
+                match tx.try_send(Item::Message { topic: k, msg }) {
                     Ok(()) => {}
                     Err(TrySendError::Full(_)) => tally.dropped += 1,
                     Err(TrySendError::Disconnected(_)) => writer_gone = true,
@@ -417,31 +504,67 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     let written = writer
         .join()
         .map_err(|_| CliError::Output("the writer thread failed".into()))??;
+    eprintln!(
+        "{}",
+        summary_line(elapsed, &name, &args.output, &tallies, &written)
+    );
+    Ok(())
+}
+
+/// `a`, `a and b`, `a, b and c`.
+fn and_list(names: &[&str]) -> String {
+    match names {
+        [] => String::new(),
+        [one] => (*one).to_string(),
+        [init @ .., last] => format!("{} and {last}", init.join(", ")),
+    }
+}
+
+/// The closing line of a recording: messages written, losses, and, among the recorded topics
+/// only, those whose sequence is the servo cycle ([`super::CYCLE_STAMPED`]).
+fn summary_line(
+    elapsed: Duration,
+    cell: &str,
+    output: &Path,
+    tallies: &[TopicTally],
+    written: &[u64],
+) -> String {
     let total: u64 = written.iter().sum();
     let lost: u64 = tallies.iter().filter_map(TopicTally::lost).sum();
     let dropped: u64 = tallies.iter().map(|t| t.dropped).sum();
     let mut per_topic = Vec::new();
-    for (t, w) in tallies.iter().zip(&written) {
+    for (t, w) in tallies.iter().zip(written) {
         let mut s = format!("{} {w}", t.name);
         if let Some(l) = t.lost().filter(|l| *l > 0) {
             s.push_str(&format!(" (lost {l})"));
         }
         per_topic.push(s);
     }
-    eprintln!(
-        "recorded {total} messages in {:.1} s from cell \"{name}\" to {}; lost {lost} (sequence \
-         gaps; {} stamped with the servo cycle, not counted){}: {}",
+    let stamped: Vec<&str> = super::CYCLE_STAMPED
+        .iter()
+        .copied()
+        .filter(|c| tallies.iter().any(|t| t.name == *c))
+        .collect();
+    let note = if stamped.is_empty() {
+        String::new()
+    } else {
+        format!(
+            "; {} stamped with the servo cycle, not counted",
+            and_list(&stamped)
+        )
+    };
+    format!(
+        "recorded {total} messages in {:.1} s from cell \"{cell}\" to {}; lost {lost} (sequence \
+         gaps{note}){}: {}",
         elapsed.as_secs_f64(),
-        args.output.display(),
-        super::CYCLE_STAMPED.join(" and "),
+        output.display(),
         if dropped > 0 {
             format!(", dropped {dropped} (the writer fell behind)")
         } else {
             String::new()
         },
         per_topic.join(", ")
-    );
-    Ok(())
+    )
 }
 
 #[cfg(test)]
@@ -479,6 +602,109 @@ mod tests {
             progress_line(Duration::from_secs(1), &[r]),
             "record: 1.0 s: reference 5"
         );
+    }
+
+    #[test]
+    fn the_closing_line_names_only_recorded_cycle_stamped_topics() {
+        let tally = |name| TopicTally {
+            name,
+            ..TopicTally::default()
+        };
+        let out = Path::new("r.mcap");
+        let d = Duration::from_secs(2);
+        let both = summary_line(
+            d,
+            "c",
+            out,
+            &[tally("state"), tally("reference"), tally("wrench")],
+            &[3, 2, 1],
+        );
+        assert_eq!(
+            both,
+            "recorded 6 messages in 2.0 s from cell \"c\" to r.mcap; lost 0 (sequence gaps; \
+             reference and wrench stamped with the servo cycle, not counted): state 3, \
+             reference 2, wrench 1"
+        );
+        let none = summary_line(d, "c", out, &[tally("status")], &[4]);
+        assert_eq!(
+            none,
+            "recorded 4 messages in 2.0 s from cell \"c\" to r.mcap; lost 0 (sequence gaps): \
+             status 4"
+        );
+        let energy = summary_line(d, "c", out, &[tally("admittance/energy")], &[1]);
+        assert!(
+            energy.contains("(sequence gaps; admittance/energy stamped"),
+            "{energy}"
+        );
+        let all: Vec<TopicTally> = super::super::CYCLE_STAMPED
+            .iter()
+            .map(|n| tally(n))
+            .collect();
+        let three = summary_line(d, "c", out, &all, &[1, 1, 1]);
+        assert!(
+            three.contains("; reference, wrench and admittance/energy stamped with"),
+            "{three}"
+        );
+    }
+
+    #[test]
+    fn times_in_utc_are_the_stamps_plus_one_offset() {
+        let dir = std::env::temp_dir().join(format!("cellctl-utc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("utc.mcap");
+        let utc = UtcOffset::measure();
+        // the offset is UTC now minus the monotonic clock now, within the reading's uncertainty
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_nanos() as u64;
+        let mono = bus::monotonic_ns();
+        assert!(utc.uncertainty_ns < 1_000_000, "{utc:?}");
+        let now = utc.utc(mono);
+        assert!(now.abs_diff(wall) < 50_000_000, "{now} against {wall}");
+        let mut out = McapOut::create(&path, "unit", &["state"])
+            .unwrap()
+            .in_utc(utc);
+        let stamps = [mono - 2_000_000, mono - 1_000_000, mono];
+        for (k, t) in stamps.iter().enumerate() {
+            let s = bus::RobotState {
+                header: bus::Header::new(k as u64 + 1, *t, true),
+                ..bus::RobotState::default()
+            };
+            out.write(0, s.header.timestamp_ns, &s).unwrap();
+        }
+        let tallies = vec![TopicTally {
+            name: "state",
+            written: 3,
+            ..TopicTally::default()
+        }];
+        out.finish("unit", &tallies, i128::from(utc.ns)).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let summary = mcap::read::Summary::read(&bytes).unwrap().unwrap();
+        let idx = summary
+            .metadata_indexes
+            .iter()
+            .find(|m| m.name == CLOCK_METADATA)
+            .unwrap();
+        let meta = mcap::read::metadata(&bytes, idx).unwrap().metadata;
+        let offset: u64 = meta["monotonic_to_utc_offset_ns"].parse().unwrap();
+        assert_eq!(offset, utc.ns);
+        assert!(meta["clock_source"].contains("CLOCK_REALTIME"));
+        let msgs: Vec<_> = mcap::MessageStream::new(&bytes)
+            .unwrap()
+            .map(Result::unwrap)
+            .collect();
+        assert_eq!(msgs.len(), 3);
+        for (m, t) in msgs.iter().zip(stamps) {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            // the payload keeps its monotonic stamp; the times are it plus the offset, exactly
+            assert_eq!(v["header"]["timestamp_ns"].as_u64().unwrap(), t);
+            assert_eq!(m.log_time - offset, t);
+            assert_eq!(m.publish_time - offset, t);
+            // 2026 and not 1970: within a minute of UTC now
+            assert!(m.log_time.abs_diff(wall) < 60_000_000_000);
+        }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
