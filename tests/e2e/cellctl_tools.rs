@@ -152,6 +152,14 @@ fn wait_running(name: &str) {
     }
 }
 
+/// UTC now, ns since 1970.
+fn utc_now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+}
+
 fn unique(tag: &str) -> String {
     format!("e2e-{tag}-{}", std::process::id())
 }
@@ -230,6 +238,7 @@ fn record_then_read_back_and_plot() {
     assert!(!nofile.exists());
 
     let cfg = config(&name);
+    let cell_started_utc = utc_now_ns();
     let _cell = Processes::start(&cfg, &name);
     wait_running(&name);
 
@@ -253,6 +262,11 @@ fn record_then_read_back_and_plot() {
     assert!(took >= Duration::from_secs(2), "{took:?}");
     assert!(err.contains("record: 1.0 s:"), "a progress line: {err}");
     assert!(err.contains("recorded "), "a summary: {err}");
+    // every topic recorded: the three cycle-stamped ones are named
+    assert!(
+        err.contains("; reference, wrench and admittance/energy stamped with the servo cycle"),
+        "{err}"
+    );
 
     let bytes = std::fs::read(&file).unwrap();
     let summary = mcap::Summary::read(&bytes)
@@ -286,17 +300,63 @@ fn record_then_read_back_and_plot() {
         .expect("the recorder's metadata");
     let meta = mcap::read::metadata(&bytes, meta_index).unwrap().metadata;
     assert_eq!(meta["cell"], name);
+    // issue 19: log and publish times in UTC, the payloads' stamps plus one offset per run,
+    // which the file's metadata gives
+    let clock_index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "dqcell")
+        .expect("the clock's metadata");
+    let clock = mcap::read::metadata(&bytes, clock_index).unwrap().metadata;
+    let offset: u64 = clock["monotonic_to_utc_offset_ns"].parse().unwrap();
+    assert!(
+        clock["clock_source"].contains("CLOCK_REALTIME"),
+        "{clock:?}"
+    );
+    assert_eq!(meta["realtime_minus_monotonic_ns"], offset.to_string());
+    let utc_now = utc_now_ns();
+    // every channel's schema, for an independent validator
+    let validators: HashMap<u16, jsonschema::Validator> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let schema: Value = serde_json::from_slice(&c.schema.as_ref().unwrap().data).unwrap();
+            (c.id, jsonschema::validator_for(&schema).unwrap())
+        })
+        .collect();
+    let mut validated = 0;
 
-    // every message: JSON, its header's timestamp as publish time, received after it was sent
+    // every message: JSON, its header's timestamp (plus the offset) as publish time, and as
+    // log time; valid against its channel's schema
     let mut msgs: HashMap<String, Vec<Value>> = HashMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let v: Value = serde_json::from_slice(&m.data).unwrap();
         assert_eq!(
-            v["header"]["timestamp_ns"].as_u64().unwrap(),
+            v["header"]["timestamp_ns"].as_u64().unwrap() + offset,
             m.publish_time
         );
         assert!(m.log_time >= m.publish_time, "{} {v}", m.channel.topic);
+        assert_eq!(
+            m.log_time - offset,
+            v["header"]["timestamp_ns"].as_u64().unwrap(),
+            "{}",
+            m.channel.topic
+        );
+        // not 1970: UTC between the cell's start and now (a topic's history sample may be
+        // older than the recording, not than the cell; 1 s for the offset's reading)
+        assert!(
+            m.log_time + 1_000_000_000 >= cell_started_utc && m.log_time <= utc_now + 1_000_000_000,
+            "{}: log time {} not between the cell's start {cell_started_utc} and now {utc_now}",
+            m.channel.topic,
+            m.log_time
+        );
+        let errors: Vec<String> = validators[&m.channel.id]
+            .iter_errors(&v)
+            .map(|e| format!("{} at {}", e, e.instance_path()))
+            .collect();
+        assert!(errors.is_empty(), "{}: {errors:?} in {v}", m.channel.topic);
+        validated += 1;
         assert_eq!(
             u64::from(m.sequence),
             v["header"]["sequence"].as_u64().unwrap() & 0xffff_ffff
@@ -305,6 +365,8 @@ fn record_then_read_back_and_plot() {
             .or_default()
             .push(v);
     }
+    eprintln!("{validated} messages valid against their channels' schemas (jsonschema)");
+    assert!(validated > 1000, "{validated}");
     for t in CORE_TOPICS {
         assert!(by_topic.contains_key(t), "no channel /{t}");
     }
@@ -425,6 +487,12 @@ fn record_then_read_back_and_plot() {
         &name,
     ]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
+    // no cycle-stamped topic recorded: none named
+    let line = text(&out.stderr);
+    assert!(
+        line.contains("(sequence gaps):") && !line.contains("stamped"),
+        "{line}"
+    );
     let out = cellctl(&[
         "plot",
         status_only.to_str().unwrap(),
@@ -440,6 +508,22 @@ fn record_then_read_back_and_plot() {
         "{err}"
     );
     assert!(!dir.join("none.png").exists());
+}
+
+/// The bridge's offset from the messages' monotonic stamps to UTC, from its server info's
+/// metadata; checked against this process's own reading of the two clocks.
+fn utc_offset_of(info: &Value) -> u64 {
+    let offset: u64 = info["metadata"]["monotonic_to_utc_offset_ns"]
+        .as_str()
+        .unwrap_or_else(|| panic!("no offset in {info}"))
+        .parse()
+        .unwrap();
+    let here = utc_now_ns() - bus::monotonic_ns();
+    assert!(
+        offset.abs_diff(here) < 50_000_000,
+        "offset {offset} against {here} read here"
+    );
+    offset
 }
 
 /// A text frame's JSON, skipping pings; panics on anything else or a timeout.
@@ -509,6 +593,8 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
     let info = next_json(&mut ws);
     assert_eq!(info["op"], "serverInfo", "{info}");
     assert!(info["name"].as_str().unwrap().contains(&name), "{info}");
+    // issue 19: message times are UTC, the states' stamps plus this offset
+    let offset = utc_offset_of(&info);
     // the advertisements (one or several messages) until /tf and /state are known
     let mut channels: HashMap<String, Value> = HashMap::new();
     while !(channels.contains_key("/tf") && channels.contains_key("/state")) {
@@ -607,7 +693,7 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
                 let ts = x.timestamp.unwrap();
                 let ns = u64::from(ts.sec()) * 1_000_000_000 + u64::from(ts.nsec());
                 assert_eq!(ns, log_time, "log time is the state's timestamp");
-                let Some(v) = by_time.get(&ns) else {
+                let Some(v) = by_time.get(&(ns - offset)) else {
                     continue;
                 };
                 let want = pose(v);
@@ -634,7 +720,7 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
                 json_msgs += 1;
                 let v: Value = serde_json::from_slice(payload).unwrap();
                 let ns = v["header"]["timestamp_ns"].as_u64().unwrap();
-                assert_eq!(ns, log_time);
+                assert_eq!(ns + offset, log_time);
                 let Some(want) = by_time.get(&ns) else {
                     continue;
                 };
@@ -664,4 +750,271 @@ fn a_foxglove_client_of_the_bridge_sees_the_cells_poses() {
     assert_eq!(tf_frames, 11);
     drop(ws);
     interrupt(&mut bridge);
+}
+
+type Ws = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<std::net::TcpStream>>;
+
+/// A child interrupted (as Ctrl-C) when dropped, also when a test fails.
+struct Interrupted(Child);
+
+impl Drop for Interrupted {
+    fn drop(&mut self) {
+        interrupt(&mut self.0);
+    }
+}
+
+/// Starts `cellctl bridge --rate <rate>` on a free port; the child and its address.
+fn start_bridge(cfg: &Path, name: &str, rate: &str) -> (Interrupted, String) {
+    let mut bridge = Command::new(binary("cellctl"))
+        .args(["bridge", "--port", "0", "--rate", rate, "--config"])
+        .arg(cfg)
+        .args(["--cell", name])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(bridge.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("ws://"))
+        .unwrap_or_else(|| panic!("no address in {line:?}"))
+        .to_string();
+    (Interrupted(bridge), url)
+}
+
+/// Connects as Foxglove does; the server info and every channel advertised, by topic.
+fn connect(url: &str) -> (Ws, Value, HashMap<String, Value>) {
+    use tungstenite::client::IntoClientRequest;
+    let mut request = url.into_client_request().unwrap();
+    request
+        .headers_mut()
+        .insert("sec-websocket-protocol", "foxglove.sdk.v1".parse().unwrap());
+    let (mut ws, _) = tungstenite::connect(request).unwrap();
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_mut() {
+        s.set_read_timeout(Some(Duration::from_millis(1))).unwrap();
+    }
+    let info = next_json(&mut ws);
+    assert_eq!(info["op"], "serverInfo", "{info}");
+    let mut channels: HashMap<String, Value> = HashMap::new();
+    while channels.len() < 8 {
+        let m = next_json(&mut ws);
+        if m["op"] == "advertise" {
+            for c in m["channels"].as_array().unwrap() {
+                channels.insert(c["topic"].as_str().unwrap().to_string(), c.clone());
+            }
+        }
+    }
+    (ws, info, channels)
+}
+
+/// The next binary frame, or none before `until`.
+fn next_binary(ws: &mut Ws, until: Instant) -> Option<Vec<u8>> {
+    while Instant::now() < until {
+        match ws.read() {
+            Ok(tungstenite::Message::Binary(b)) => return Some(b.to_vec()),
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("websocket: {e}"),
+        }
+    }
+    None
+}
+
+/// Issue 19 over the bridge: every JSON message valid against its channel's advertised schema
+/// (an independent validator), message times in UTC (the payload's stamp plus the offset of
+/// the server info), the current status sent to a client as it subscribes to `/log`, and
+/// `--rate` 50, 100 and 200 delivered within 2 % on `/state` (which the lockstep cell publishes
+/// at kHz) whenever the topic publishes faster: a loaded machine stalls the lockstep cell (and
+/// any client) for tens of ms at times, and the bridge does not burst to make up for a stall, so
+/// the time the topic itself was silent for a period or more (seen by a subscriber of this test)
+/// is taken out of the span.
+#[test]
+fn a_foxglove_client_gets_valid_messages_at_the_asked_rate_in_utc() {
+    let name = unique("rate");
+    let cfg = config(&name);
+    let _cell = Processes::start(&cfg, &name);
+    wait_running(&name);
+    let json_topics = [
+        "/state",
+        "/reference",
+        "/wrench",
+        "/joints",
+        "/errors",
+        "/stats",
+    ];
+    let mut results = Vec::new();
+    for (k, rate) in [50.0f64, 100.0, 200.0].into_iter().enumerate() {
+        // the topic as this test sees it, beside the bridge: a thread polling every 0.5 ms
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let watcher = {
+            let (stop, name) = (std::sync::Arc::clone(&stop), name.clone());
+            std::thread::spawn(move || {
+                let cell = Cell::open(&name, Process::Client).unwrap();
+                let mut sub = cell.subscriber::<RobotState>().unwrap();
+                let mut seen: Vec<u64> = Vec::new();
+                while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                    sub.for_each(|s| seen.push(s.header.timestamp_ns)).unwrap();
+                    std::thread::sleep(Duration::from_micros(500));
+                }
+                seen
+            })
+        };
+        let (bridge, url) = start_bridge(&cfg, &name, &format!("{rate}"));
+        let (mut ws, info, channels) = connect(&url);
+        let offset = utc_offset_of(&info);
+        for t in json_topics {
+            assert_eq!(channels[t]["encoding"], "json", "{t}");
+            assert_eq!(channels[t]["schemaEncoding"], "jsonschema", "{t}");
+        }
+        let validators: HashMap<u32, (String, jsonschema::Validator)> = json_topics
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let schema: Value =
+                    serde_json::from_str(channels[*t]["schema"].as_str().unwrap()).unwrap();
+                (
+                    i as u32 + 1,
+                    (t.to_string(), jsonschema::validator_for(&schema).unwrap()),
+                )
+            })
+            .collect();
+        let log_sub = json_topics.len() as u32 + 1;
+        let mut subscriptions: Vec<Value> = json_topics
+            .iter()
+            .enumerate()
+            .map(|(i, t)| serde_json::json!({"id": i + 1, "channelId": channels[*t]["id"]}))
+            .collect();
+        subscriptions.push(serde_json::json!({"id": log_sub, "channelId": channels["/log"]["id"]}));
+        let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": subscriptions});
+        ws.send(tungstenite::Message::Text(subscribe.to_string().into()))
+            .unwrap();
+
+        let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+        // /state: (payload stamp, sequence) of each message, after the first second
+        let mut states: Vec<(u64, u64)> = Vec::new();
+        let mut logs: Vec<foxglove::messages::Log> = Vec::new();
+        let start = Instant::now();
+        let settle = start + Duration::from_secs(1);
+        let until = start + Duration::from_secs(5);
+        while let Some(frame) = next_binary(&mut ws, until) {
+            assert_eq!(frame[0], 1, "opcode");
+            let sub = u32::from_le_bytes(frame[1..5].try_into().unwrap());
+            let log_time = u64::from_le_bytes(frame[5..13].try_into().unwrap());
+            let payload = &frame[13..];
+            if sub == log_sub {
+                let log = foxglove::messages::Log::decode(payload).unwrap();
+                let ts = log.timestamp.unwrap();
+                assert_eq!(
+                    u64::from(ts.sec()) * 1_000_000_000 + u64::from(ts.nsec()),
+                    log_time
+                );
+                logs.push(log);
+                continue;
+            }
+            let (topic, validator) = &validators[&sub];
+            let v: Value = serde_json::from_slice(payload).unwrap();
+            let errors: Vec<String> = validator
+                .iter_errors(&v)
+                .map(|e| format!("{} at {}", e, e.instance_path()))
+                .collect();
+            assert!(errors.is_empty(), "{topic}: {errors:?} in {v}");
+            *counts.entry(topic.clone()).or_default() += 1;
+            // UTC, 2026 and not 1970
+            assert!(
+                log_time.abs_diff(utc_now_ns()) < 10_000_000_000,
+                "{topic}: log time {log_time}"
+            );
+            let stamp = v["header"]["timestamp_ns"].as_u64();
+            if let Some(stamp) = stamp {
+                assert_eq!(stamp + offset, log_time, "{topic}");
+            }
+            if topic == "/state" && Instant::now() >= settle {
+                states.push((stamp.unwrap(), v["header"]["sequence"].as_u64().unwrap()));
+            }
+        }
+        // the status of a cell that runs does not change: what came is the current one, sent
+        // on subscribing
+        assert!(!logs.is_empty(), "no status on /log after subscribing");
+        assert!(
+            logs[0].message.starts_with("running"),
+            "{}",
+            logs[0].message
+        );
+        assert_eq!(logs[0].level, foxglove::messages::log::Level::Info as i32);
+        for t in ["/state", "/reference", "/wrench", "/joints", "/errors"] {
+            assert!(counts.get(t).copied().unwrap_or(0) > 50, "{t}: {counts:?}");
+        }
+        assert!(
+            counts.get("/stats").copied().unwrap_or(0) >= 3,
+            "{counts:?}"
+        );
+
+        let (t0, s0) = states[0];
+        let (t1, s1) = states[states.len() - 1];
+        let span = (t1 - t0) as f64 * 1e-9;
+        let delivered = (states.len() - 1) as f64 / span;
+        let published = (s1 - s0) as f64 / span;
+        stop.store(true, std::sync::atomic::Ordering::SeqCst);
+        let mut topic = watcher.join().unwrap();
+        // what a pacer at the rate must send of the topic as this test's own subscriber saw it,
+        // by the rule of issue 19 (the next due one period after the previous due time; after a
+        // silence of more than a period, anew from the message that ends it, no burst): the
+        // rate whenever the topic publishes faster, and nothing during the stalls a loaded
+        // machine gives the lockstep cell. A sample this subscriber lost makes a silence that
+        // was none, so this owes at most what the bridge, with its own view, owes.
+        topic.sort_unstable();
+        topic.dedup();
+        let period_ns = (1e9 / rate).round() as u64;
+        let inside: Vec<u64> = topic
+            .iter()
+            .copied()
+            .filter(|t| (t0..=t1).contains(t))
+            .collect();
+        let mut due: Option<u64> = None;
+        let mut owed = 0usize;
+        for &t in &inside {
+            if due.is_none_or(|d| t >= d) {
+                owed += 1;
+                due = Some(match due {
+                    Some(d) if t < d + period_ns => d + period_ns,
+                    _ => t + period_ns,
+                });
+            }
+        }
+        let while_faster = rate * states.len() as f64 / owed as f64;
+        eprintln!(
+            "--rate {rate}: /state delivered {delivered:.2} Hz over {span:.2} s ({} messages) \
+             of a topic at {published:.0} Hz; owed by the rule {owed} ({:.2} Hz over the span): \
+             {while_faster:.2} Hz while the topic published faster; {counts:?}",
+            states.len(),
+            (owed - 1) as f64 / span
+        );
+        assert!(
+            published > 1.5 * rate && owed as f64 > 0.7 * span * rate,
+            "the lockstep state topic ran at {published:.0} Hz, and a pacer owed only {owed} \
+             messages in {span:.2} s: too slow or stalled to check --rate {rate}"
+        );
+        // never above the rate (2 %), and at least 98 % of what the rule owes
+        assert!(
+            delivered < rate * 1.02,
+            "--rate {rate}: {delivered:.2} Hz delivered"
+        );
+        assert!(
+            while_faster > rate * 0.98,
+            "--rate {rate}: {} messages sent where the rule owes {owed}",
+            states.len()
+        );
+        results.push((k, rate, delivered));
+        drop(ws);
+        drop(bridge);
+    }
+    assert_eq!(results.len(), 3);
 }
