@@ -25,10 +25,11 @@ cellctl record -o run.mcap                       # every topic, until Ctrl-C\n  
 cellctl record -o push.mcap state reference wrench --for 10s\n  \
 cellctl plot push.mcap -o push.png               # then look at it, or open it in Foxglove\n\n\
 Channels are named /<topic> (/state, /robot/command, ...), messages are JSON (every field under \
-its name, as `cellctl echo --json` prints them) with a JSON Schema per message type. Log time is \
-when cellctl received a message, publish time the message header's timestamp, both \
-CLOCK_MONOTONIC in ns; the file's metadata record \"dqcell.record\" has the offset to the wall \
-clock and, per topic, the messages written and lost. A slow recorder loses samples (counted \
+its name, as `cellctl echo --json` prints them) with a JSON Schema per message type. Log and \
+publish time are the message header's timestamp (CLOCK_MONOTONIC, kept in the payload) plus one \
+offset per run: UTC ns; the file's metadata record \"dqcell\" has the offset \
+(monotonic_to_utc_offset_ns) and how it was read, \"dqcell.record\" per topic the messages \
+written and lost. A slow recorder loses samples (counted \
 from the header's sequence numbers, and reported at the end; not on reference and wrench, whose \
 sequence is the servo cycle they answer); the cell never waits for it.\n\n\
 Exit status: 0 ok (also Ctrl-C, which finishes the file), 1 the file or shared memory failed, \
