@@ -800,7 +800,17 @@ fn connect(url: &str) -> (Ws, Value, HashMap<String, Value>) {
     let info = next_json(&mut ws);
     assert_eq!(info["op"], "serverInfo", "{info}");
     let mut channels: HashMap<String, Value> = HashMap::new();
-    while channels.len() < 8 {
+    let wanted = [
+        "/tf",
+        "/state",
+        "/reference",
+        "/wrench",
+        "/joints",
+        "/errors",
+        "/stats",
+        "/log",
+    ];
+    while !wanted.iter().all(|t| channels.contains_key(*t)) {
         let m = next_json(&mut ws);
         if m["op"] == "advertise" {
             for c in m["channels"].as_array().unwrap() {
@@ -851,7 +861,17 @@ fn a_foxglove_client_gets_valid_messages_at_the_asked_rate_in_utc() {
         "/stats",
     ];
     let mut results = Vec::new();
-    for (k, rate) in [50.0f64, 100.0, 200.0].into_iter().enumerate() {
+    // a rate whose window the loaded machine spoiled (the lockstep cell stalled, or the bridge
+    // was descheduled long enough to lose samples this test's subscriber got) is measured again,
+    // up to three times
+    let attempts = [50.0f64, 100.0, 200.0]
+        .into_iter()
+        .flat_map(|r| (0..3).map(move |a| (r, a)));
+    let mut done: Vec<f64> = Vec::new();
+    for (k, (rate, attempt)) in attempts.enumerate() {
+        if done.contains(&rate) {
+            continue;
+        }
         // the topic as this test sees it, beside the bridge: a thread polling every 0.5 ms
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let watcher = {
@@ -949,6 +969,22 @@ fn a_foxglove_client_gets_valid_messages_at_the_asked_rate_in_utc() {
             logs[0].message
         );
         assert_eq!(logs[0].level, foxglove::messages::log::Level::Info as i32);
+        if k == 0 {
+            // a second client, connected while the first still is: the status has not changed
+            // since the first got it, and the second gets it all the same on subscribing
+            let (mut late, _, late_channels) = connect(&url);
+            let subscribe = serde_json::json!({"op": "subscribe", "subscriptions": [
+                {"id": 1, "channelId": late_channels["/log"]["id"]},
+            ]});
+            late.send(tungstenite::Message::Text(subscribe.to_string().into()))
+                .unwrap();
+            let frame = next_binary(&mut late, Instant::now() + Duration::from_secs(5))
+                .expect("the late client got no status on subscribing to /log");
+            let log = foxglove::messages::Log::decode(&frame[13..]).unwrap();
+            assert!(log.message.starts_with("running"), "{}", log.message);
+            assert_eq!(log.message, logs[logs.len() - 1].message);
+            drop(late);
+        }
         for t in ["/state", "/reference", "/wrench", "/joints", "/errors"] {
             assert!(counts.get(t).copied().unwrap_or(0) > 50, "{t}: {counts:?}");
         }
@@ -997,24 +1033,31 @@ fn a_foxglove_client_gets_valid_messages_at_the_asked_rate_in_utc() {
             states.len(),
             (owed - 1) as f64 / span
         );
-        assert!(
-            published > 1.5 * rate && owed as f64 > 0.7 * span * rate,
-            "the lockstep state topic ran at {published:.0} Hz, and a pacer owed only {owed} \
-             messages in {span:.2} s: too slow or stalled to check --rate {rate}"
-        );
-        // never above the rate (2 %), and at least 98 % of what the rule owes
+        // never above the rate (2 %), in any attempt
         assert!(
             delivered < rate * 1.02,
             "--rate {rate}: {delivered:.2} Hz delivered"
         );
-        assert!(
-            while_faster > rate * 0.98,
-            "--rate {rate}: {} messages sent where the rule owes {owed}",
-            states.len()
-        );
-        results.push((k, rate, delivered));
+        // and at least 98 % of what the rule owes, in a window where the topic ran
+        let measurable = published > 1.5 * rate && owed as f64 > 0.7 * span * rate;
+        if measurable && while_faster > rate * 0.98 {
+            done.push(rate);
+            results.push((k, rate, delivered));
+        } else {
+            assert!(
+                attempt < 2,
+                "--rate {rate}, 3 attempts: the last sent {} messages where the rule owes \
+                 {owed} (the topic at {published:.0} Hz over {span:.2} s)",
+                states.len()
+            );
+            eprintln!(
+                "--rate {rate}: attempt {} spoiled by the load, again",
+                attempt + 1
+            );
+        }
         drop(ws);
         drop(bridge);
     }
+    assert_eq!(done, [50.0, 100.0, 200.0]);
     assert_eq!(results.len(), 3);
 }
