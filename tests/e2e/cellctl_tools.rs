@@ -7,7 +7,12 @@
 //!   MCAP or lacks the topics a series needs;
 //! - `bridge` serves the Foxglove WebSocket protocol (`foxglove.sdk.v1`): a client reads the
 //!   server info and the advertisements, subscribes to `/tf` and `/state` as Foxglove does, and
-//!   the poses it decodes are those of the cell's state topic at the same timestamp.
+//!   the poses it decodes are those of the cell's state topic at the same timestamp;
+//! - issue 19: every recorded message and every JSON message of the bridge validates against
+//!   its channel's JSON Schema (the `jsonschema` crate), log and publish times are UTC, the
+//!   payload's monotonic stamp plus the offset the file's metadata (or the server info) gives,
+//!   a client that subscribes to `/log` gets the current status, and `--rate` 50, 100 and 200
+//!   are delivered within 2 % while the topic publishes faster.
 //!
 //! `cargo test -p e2e` does not build the binaries: `cargo build -p cell --bin dqcell` and
 //! `cargo build -p cellctl` first (same profile and target folder).
