@@ -517,6 +517,7 @@ fn record_writes_an_mcap_with_the_published_states() {
         .collect();
     assert!(msgs.len() >= 75, "{} messages", msgs.len());
     let mut last = 0;
+    let mut run_offset: Option<i128> = None;
     for m in &msgs {
         assert_eq!(m.channel.topic, "/state");
         let v: Value = serde_json::from_slice(&m.data).unwrap();
@@ -525,11 +526,25 @@ fn record_writes_an_mcap_with_the_published_states() {
         last = k;
         assert_eq!(u64::from(m.sequence), k);
         assert_eq!(v["q"][0].as_f64().unwrap(), k as f64 * 1e-3);
+        // UTC (issue 19): publish time = the header's monotonic stamp + one offset per run
+        let offset =
+            m.publish_time as i128 - i128::from(v["header"]["timestamp_ns"].as_u64().unwrap());
         assert_eq!(
-            m.publish_time,
-            v["header"]["timestamp_ns"].as_u64().unwrap()
+            *run_offset.get_or_insert(offset),
+            offset,
+            "one offset for the run"
         );
     }
+    let utc_now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i128;
+    let expected = utc_now - i128::from(bus::monotonic_ns());
+    let offset = run_offset.unwrap();
+    assert!(
+        (offset - expected).abs() < 1_000_000_000,
+        "offset {offset} ns, UTC - monotonic now {expected} ns"
+    );
     // one host, one CLOCK_MONOTONIC: received (log time) after published (the header's time);
     // the difference is the fake gateway -> Zenoh TCP loopback -> cellctl latency
     let mut latency_us: Vec<f64> = msgs
