@@ -128,6 +128,65 @@ pub fn servo_hold_words(hold: u32) -> Option<&'static str> {
     })
 }
 
+/// Why the admittance refused a gain set ([`crate::AdmittanceGainsInForce::cause`]); the
+/// running gains are kept in every case.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u32)]
+pub enum GainRefusal {
+    /// A diagonal is not positive definite (an entry `<= 0` or not finite).
+    NotPositiveDefinite = 1,
+    /// The set is for another law than the running one (the law is not switched while running).
+    NotTheRunningLaw = 2,
+    /// With the new gains the stored energy of the running state is not finite.
+    EnergyNotFinite = 3,
+    /// An entry is outside the bounds of `[supervisor]` (`gain_bounds`).
+    OutOfBounds = 4,
+}
+
+impl GainRefusal {
+    /// Every cause, in code order.
+    pub const ALL: [GainRefusal; 4] = [
+        GainRefusal::NotPositiveDefinite,
+        GainRefusal::NotTheRunningLaw,
+        GainRefusal::EnergyNotFinite,
+        GainRefusal::OutOfBounds,
+    ];
+
+    /// Its code (`AdmittanceGainsInForce::cause`).
+    #[must_use]
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The cause with this code, if any.
+    #[must_use]
+    pub fn from_code(code: u32) -> Option<GainRefusal> {
+        GainRefusal::ALL.into_iter().find(|g| g.code() == code)
+    }
+
+    /// Its words.
+    #[must_use]
+    pub const fn words(self) -> &'static str {
+        match self {
+            GainRefusal::NotPositiveDefinite => "not positive definite",
+            GainRefusal::NotTheRunningLaw => "not for the running law",
+            GainRefusal::EnergyNotFinite => "the stored energy would not be finite",
+            GainRefusal::OutOfBounds => "outside the supervisor's gain bounds",
+        }
+    }
+}
+
+/// The words of a gain refusal code: `"none"` for 0, `"unknown gain refusal N"` for a code this
+/// version does not know.
+#[must_use]
+pub fn gain_refusal_text(code: u32) -> String {
+    match (code, GainRefusal::from_code(code)) {
+        (0, _) => "none".to_string(),
+        (_, Some(g)) => g.words().to_string(),
+        (c, None) => format!("unknown gain refusal {c}"),
+    }
+}
+
 /// The name of an FRI connection quality (`ServoStatus::link_quality`).
 #[must_use]
 pub fn link_quality_name(quality: u32) -> &'static str {
@@ -505,5 +564,15 @@ mod tests {
         assert!(servo_hold_words(ServoStatus::TRACKING).is_none());
         assert_eq!(servo(42, 0, 0).text(), "the servo holds (reason 42)");
         assert_eq!(link_quality_name(3), "PERFECT");
+    }
+
+    #[test]
+    fn gain_refusals_round_trip_through_their_codes() {
+        for g in GainRefusal::ALL {
+            assert_eq!(GainRefusal::from_code(g.code()), Some(g));
+            assert_eq!(gain_refusal_text(g.code()), g.words());
+        }
+        assert_eq!(gain_refusal_text(0), "none");
+        assert!(gain_refusal_text(77).contains("unknown"));
     }
 }

@@ -50,10 +50,10 @@ pub use error::{
     StaleCleanupError,
 };
 pub use messages::{
-    AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, CycleStats, FtSample, Goal,
-    Header, Heartbeat, JointCommand, JointMeasurement, Layout, MAX_JOINTS, OperatorCommand,
-    Process, RobotState, STATUS_TEXT_LEN, ServoStatus, SimFault, SimPush, SupervisorCommand, Wire,
-    WrenchState,
+    AdmittanceEnergy, AdmittanceGains, AdmittanceGainsInForce, CellStatus, CompliantReference,
+    CycleStats, FtSample, Goal, Header, Heartbeat, InnerLoopConditioning, JointCommand,
+    JointMeasurement, Layout, MAX_JOINTS, OperatorCommand, Process, RobotState, STATUS_TEXT_LEN,
+    ServoStatus, SimFault, SimPush, SupervisorCommand, Wire, WrenchState,
 };
 pub use topic::{
     CLIENT_BUFFER, CLIENT_POLL_MS, EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS,

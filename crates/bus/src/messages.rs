@@ -779,6 +779,115 @@ impl ServoStatus {
     pub const LINK_SILENT: u32 = 3;
 }
 
+message! {
+    /// Admittance -> all: the gain set in force, at start, in answer to each
+    /// [`AdmittanceGains`] request (applied or refused, and why), and once a second (so a late
+    /// reader, `cellctl record`, has it). With the admittance's period, for a replay of its law.
+    pub struct AdmittanceGainsInForce : type_name "dqcell::AdmittanceGainsInForce/v1", version 1 {
+        /// Sequence (per publication), timestamp, validity.
+        pub header: Header,
+        /// The request answered: its header's `sequence` (0 with [`AdmittanceGainsInForce::START`]
+        /// and [`AdmittanceGainsInForce::PERIODIC`]).
+        pub request_sequence: u64,
+        /// The request answered: its header's `timestamp_ns` (with `request_sequence`, what a
+        /// client matches its own request by; 0 when none).
+        pub request_stamp_ns: u64,
+        /// [`AdmittanceGainsInForce::START`], [`AdmittanceGainsInForce::APPLIED`],
+        /// [`AdmittanceGainsInForce::REFUSED`] or [`AdmittanceGainsInForce::PERIODIC`].
+        pub outcome: u32,
+        /// Why a request was refused: a [`crate::cause::GainRefusal`] code (0: not refused).
+        pub cause: u32,
+        /// The law running: an [`AdmittanceGains`] `law` value.
+        pub law: u32,
+        /// Zero.
+        pub reserved: u32,
+        /// The inertia's diagonal in force, rotation first.
+        pub inertia: [f64; 6],
+        /// The damping's diagonal in force, rotation first.
+        pub damping: [f64; 6],
+        /// The stiffness's diagonal in force, rotation first (ACLog, ACIm: `K_phi` then `K_p`).
+        pub stiffness: [f64; 6],
+        /// The admittance law's step `dt` (its period), ns.
+        pub period_ns: u64,
+        /// The servo cycle of the first admittance cycle run with these gains (the
+        /// [`AdmittanceEnergy`] sequence from which its account carries the energy jump).
+        pub cycle: u64,
+        /// When the admittance process started ([`AdmittanceEnergy::started_ns`]: its account).
+        pub started_ns: u64,
+        /// The law's stored energy just before the change, J (= `energy_after` unless applied).
+        pub energy_before: f64,
+        /// The law's stored energy just after it, J: the jump is a change of the storage
+        /// function, not work of the law, and is not counted in
+        /// [`AdmittanceEnergy::generated`].
+        pub energy_after: f64,
+        /// Why, in words (the refused key and value), UTF-8, NUL-padded.
+        pub text: [u8; STATUS_TEXT_LEN],
+    }
+}
+
+impl AdmittanceGainsInForce {
+    /// `outcome`: the gains the admittance started with (`[admittance.law]`).
+    pub const START: u32 = 0;
+    /// `outcome`: the request was applied; these are its gains.
+    pub const APPLIED: u32 = 1;
+    /// `outcome`: the request was refused; the running gains (these) are kept.
+    pub const REFUSED: u32 = 2;
+    /// `outcome`: the gains in force, said again (once a second).
+    pub const PERIODIC: u32 = 3;
+
+    /// Sets `text` as [`CellStatus::set_text`] does. Returns true iff `s` fitted whole.
+    pub fn set_text(&mut self, s: &str) -> bool {
+        let mut end = s.len().min(STATUS_TEXT_LEN);
+        while !s.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.text = [0; STATUS_TEXT_LEN];
+        self.text[..end].copy_from_slice(&s.as_bytes()[..end]);
+        end == s.len()
+    }
+
+    /// `text` up to its first NUL (its longest valid UTF-8 prefix).
+    #[must_use]
+    pub fn text(&self) -> &str {
+        let len = self
+            .text
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(STATUS_TEXT_LEN);
+        let bytes = &self.text[..len];
+        match core::str::from_utf8(bytes) {
+            Ok(s) => s,
+            Err(e) => core::str::from_utf8(&bytes[..e.valid_up_to()]).unwrap_or_default(),
+        }
+    }
+}
+
+message! {
+    /// Servo -> all, about ten times a second, after the cycle's answer: the inner loop's
+    /// conditioning at the measured joints `q`: cond(M) against cond(M + D) (Theorem 4.3,
+    /// Fig. 5.15), or the manipulability of the arm in position mode.
+    pub struct InnerLoopConditioning : type_name "dqcell::InnerLoopConditioning/v1", version 1 {
+        /// Sequence (the servo cycle measured), timestamp, validity.
+        pub header: Header,
+        /// Joints used (at most [`MAX_JOINTS`]).
+        pub n: u32,
+        /// [`JointCommand::MODE_POSITION`] or [`JointCommand::MODE_TORQUE`].
+        pub mode: u32,
+        /// The joints it was computed at, rad.
+        pub q: [f64; MAX_JOINTS],
+        /// Torque mode: `cond(M(q))` (2-norm, nominal `M` without motor inertia); 0 in
+        /// position mode.
+        pub cond_mass: f64,
+        /// Torque mode: the condition number of the inertia the law models: TAC (ACD)
+        /// `cond(M(q) + D)`, `D = U diag(a_hat) U^T` (Theorem 4.3); TPID and TIDFL `cond(M(q))`;
+        /// 0 in position mode.
+        pub cond_model: f64,
+        /// Position mode: the manipulability `sqrt(det(J_g J_g^T))` of the 6 x n geometric
+        /// Jacobian (angular then linear velocity); 0 in torque mode.
+        pub manipulability: f64,
+    }
+}
+
 /// The processes of a cell.
 #[repr(u32)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -6,9 +6,10 @@ use core::fmt::Debug;
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::messages::{
-    AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, FtSample, Goal, Header,
-    Heartbeat, JointCommand, JointMeasurement, Layout, OperatorCommand, RobotState, ServoStatus,
-    SimFault, SimPush, SupervisorCommand, Wire, WrenchState,
+    AdmittanceEnergy, AdmittanceGains, AdmittanceGainsInForce, CellStatus, CompliantReference,
+    FtSample, Goal, Header, Heartbeat, InnerLoopConditioning, JointCommand, JointMeasurement,
+    Layout, OperatorCommand, RobotState, ServoStatus, SimFault, SimPush, SupervisorCommand, Wire,
+    WrenchState,
 };
 
 /// Bumped by hand when the conventions of the bus change for every message at once (the
@@ -165,7 +166,7 @@ impl TopicInfo {
 }
 
 /// Every topic of a cell.
-pub const TOPICS: [TopicInfo; 16] = [
+pub const TOPICS: [TopicInfo; 18] = [
     TopicInfo::of::<JointCommand>(),
     TopicInfo::of::<JointMeasurement>(),
     TopicInfo::of::<FtSample>(),
@@ -182,6 +183,8 @@ pub const TOPICS: [TopicInfo; 16] = [
     TopicInfo::of::<AdmittanceGains>(),
     TopicInfo::of::<SimFault>(),
     TopicInfo::of::<ServoStatus>(),
+    TopicInfo::of::<AdmittanceGainsInForce>(),
+    TopicInfo::of::<InnerLoopConditioning>(),
 ];
 
 macro_rules! topic {
@@ -225,3 +228,5 @@ topic!(AdmittanceEnergy, "admittance/energy", history 0, buffer 16, publishers 1
 topic!(AdmittanceGains, "admittance/gains", history 1, buffer 4, publishers 4);
 topic!(SimFault, "sim/fault", history 0, buffer 8, publishers 4);
 topic!(ServoStatus, "servo/status", history 1, buffer 8, publishers 1);
+topic!(AdmittanceGainsInForce, "admittance/gains_in_force", history 1, buffer 8, publishers 1);
+topic!(InnerLoopConditioning, "servo/conditioning", history 1, buffer 8, publishers 1);

@@ -53,6 +53,8 @@ fn every_message_has_its_size_and_no_padding() {
     assert_contiguous::<AdmittanceEnergy>(64);
     assert_contiguous::<AdmittanceGains>(176);
     assert_contiguous::<SimFault>(88);
+    assert_contiguous::<bus::AdmittanceGainsInForce>(336);
+    assert_contiguous::<bus::InnerLoopConditioning>(112);
 }
 
 #[test]
@@ -103,7 +105,8 @@ fn topics_and_type_names_are_distinct_and_namespaced() {
 
 #[test]
 fn history_and_writers_per_topic() {
-    let history: Vec<_> = TOPICS
+    // the topics before issue 18 ...
+    let history: Vec<_> = TOPICS[..16]
         .iter()
         .filter(|t| t.settings.history > 0)
         .map(|t| t.name)
@@ -120,6 +123,16 @@ fn history_and_writers_per_topic() {
             "servo/status"
         ]
     );
+    // ... and issue 18's: one writer each (the admittance, the servo), with history, so a late
+    // reader (`cellctl gains --show`, `record`) has the last value
+    for t in &TOPICS[16..] {
+        assert_eq!(
+            (t.settings.history, t.settings.max_publishers),
+            (1, 1),
+            "{}",
+            t.name
+        );
+    }
     let many: Vec<_> = TOPICS
         .iter()
         .filter(|t| t.settings.max_publishers > 1)
@@ -158,12 +171,26 @@ fn layout_hashes_are_pinned() {
             .collect::<Vec<_>>()
     );
     assert_eq!(RobotState::LAYOUT_HASH, layout_hash::<RobotState>());
-    let all = TOPICS
+    // the sixteen topics before admittance/gains_in_force and servo/status (issue 18)
+    let all = TOPICS[..16]
         .iter()
         .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
     assert_eq!(
         format!("{all:016x}"),
         "443a80206ae47a98",
+        "{:#?}",
+        TOPICS
+            .iter()
+            .map(|t| (t.name, bus::format_hash(t.layout_hash)))
+            .collect::<Vec<_>>()
+    );
+    // issue 18: the gains in force and the inner loop's conditioning
+    let all = TOPICS
+        .iter()
+        .fold(0u64, |acc, t| acc.rotate_left(7) ^ t.layout_hash);
+    assert_eq!(
+        format!("{all:016x}"),
+        "39d9ccbb98501f80",
         "{:#?}",
         TOPICS
             .iter()
@@ -388,4 +415,16 @@ fn wire_bytes_are_the_memory_bytes() {
     wire_round_trip(bus::AdmittanceGains::default());
     wire_round_trip(bus::SimFault::default());
     wire_round_trip(bus::ServoStatus::default());
+    let mut g = bus::AdmittanceGainsInForce {
+        request_sequence: 3,
+        inertia: [1.5; 6],
+        ..Default::default()
+    };
+    assert!(g.set_text("damping: -1 is not > 0"));
+    assert_eq!(g.text(), "damping: -1 is not > 0");
+    wire_round_trip(g);
+    wire_round_trip(bus::InnerLoopConditioning {
+        cond_mass: 7677.0,
+        ..Default::default()
+    });
 }

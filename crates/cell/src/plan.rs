@@ -199,6 +199,8 @@ pub struct AdmittancePlan {
     pub rt: rt::LoopConfig,
     /// What a goal may ask for (the supervisor's workspace and speeds).
     pub goal_limits: GoalLimits,
+    /// The range of a gain set taken while running (`[supervisor.gain_bounds]`).
+    pub gain_bounds: control::admittance::GainBounds,
     /// Servo cycles per admittance cycle (at least 1).
     pub servo_ratio: u64,
     /// What starts a cycle (`admittance.trigger`); with the sensor, `period_ns` is its samples
@@ -450,6 +452,7 @@ impl Plan {
                 law: c.admittance.law.clone(),
                 rt: c.admittance.rt.loop_config(c.admittance.rate_hz),
                 goal_limits: sup.goal_limits(),
+                gain_bounds: sup.gain_bounds,
                 servo_ratio: ratio,
                 trigger,
             },

@@ -288,3 +288,32 @@ fn cell_latency_refuses_bad_input_with_exit_2_before_starting_a_cell() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn the_gain_bounds_are_checked_at_load_and_the_configured_law_within_them() {
+    let (path, _) = shipped();
+    let c = CellConfig::load(&path).unwrap();
+    // the shipped file writes the defaults out
+    assert_eq!(
+        c.supervisor.gain_bounds,
+        control::admittance::GainBounds::default()
+    );
+    let e = refused(|t| t.replace("damping = [0.1, 10000.0]", "damping = [100.0, 10.0]"));
+    assert!(
+        e.reason.contains("supervisor.gain_bounds.damping") && e.reason.contains("min < max"),
+        "{e}"
+    );
+    // the configured law itself outside them: named by its key and entry
+    let e = refused(|t| {
+        t.replace(
+            "stiffness_translation = [200.0, 200.0, 200.0]",
+            "stiffness_translation = [200.0, 200.0, 50000.0]",
+        )
+    });
+    assert!(
+        e.reason.contains("admittance.law.stiffness_translation")
+            && e.reason
+                .contains("stiffness_translation[2] = 50000 is outside [0.1, 20000]"),
+        "{e}"
+    );
+}

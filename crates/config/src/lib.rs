@@ -359,6 +359,10 @@ pub struct SupervisorSection {
     /// How the cell reacts to each kind of breach.
     #[serde(default)]
     pub reactions: crate::supervisor::Reactions,
+    /// The range of every gain a running cell takes (`cellctl gains`, `[supervisor.gain_bounds]`):
+    /// a set with an entry outside is refused, the running gains kept.
+    #[serde(default)]
+    pub gain_bounds: control::admittance::GainBounds,
 }
 
 fn default_joint_torque() -> Vec<f64> {
@@ -451,6 +455,7 @@ impl Default for SupervisorSection {
             passivity_threshold_j: default_passivity_threshold(),
             topic_deadline_s: default_topic_deadline(),
             reactions: crate::supervisor::Reactions::default(),
+            gain_bounds: control::admittance::GainBounds::default(),
         }
     }
 }
@@ -840,6 +845,20 @@ impl CellConfig {
                     sup.passivity_window_s,
                     crate::supervisor::PASSIVITY_SAMPLES - 1
                 ),
+            ));
+        }
+        if let Some(key) = sup.gain_bounds.invalid_key() {
+            return Err(fail(
+                "supervisor.gain_bounds",
+                key,
+                "must be [min, max], finite, with 0 <= min < max".into(),
+            ));
+        }
+        if let Err(e) = sup.gain_bounds.check(&self.admittance.law) {
+            return Err(fail(
+                "admittance.law",
+                e.key,
+                format!("{e} ([supervisor.gain_bounds])"),
             ));
         }
         if let Some(t) = sup

@@ -3,7 +3,7 @@
 //! Offline: `cellctl model` (a robot description at a configuration), `cellctl admittance` (an
 //! admittance law on a scenario), `cellctl experiment`, `cellctl tool-identify`, `cellctl plot`
 //! (a recording). Attached to a running cell (`attach/`): `list`, `echo`, `hz`, `stats`,
-//! `status`, `goal`, `push`, `record`, `bridge`.
+//! `status`, `goal`, `push`, `gains`, `record`, `bridge`.
 
 mod admittance_cmd;
 mod attach;
@@ -62,6 +62,9 @@ enum Command {
     Resume(attach::operator_cmd::OperatorArgs),
     /// Attach to a running cell: clear a latched stop (it runs once no limit is crossed).
     Reset(attach::operator_cmd::OperatorArgs),
+    /// Attach to a running cell: show the admittance law's gains (TOML for `[admittance.law]`)
+    /// or change them while it runs (validated by the cell, acknowledged).
+    Gains(attach::gains_cmd::GainsArgs),
     /// Attach to a running cell: record topics into an MCAP file (Foxglove, Python's mcap).
     Record(attach::record_cmd::RecordArgs),
     /// Plot a recording of `cellctl record` (poses, wrench, joints against time) to PNG.
@@ -145,6 +148,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Reset(args) => {
             attach::operator_cmd::run(attach::operator_cmd::Operator::Reset, &args)
         }
+        Command::Gains(args) => attach::gains_cmd::run(&args),
         Command::Record(args) => attach::record_cmd::run(&args),
         Command::Plot(args) => attach::plot_cmd::run(&args),
         Command::Bridge(args) => attach::bridge_cmd::run(&args),

@@ -8,9 +8,11 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use bus::cause::GainRefusal;
 use bus::{
-    AdmittanceEnergy, AdmittanceGains, Cell, CompliantReference, CycleStats, FtSample, Goal,
-    Heartbeat, OperatorCommand, Process, RobotState, ServoStatus, WrenchState,
+    AdmittanceEnergy, AdmittanceGains, AdmittanceGainsInForce, Cell, CompliantReference,
+    CycleStats, FtSample, Goal, Heartbeat, OperatorCommand, Process, RobotState, ServoStatus,
+    WrenchState,
 };
 use dq::{DualQuat, UnitDualQuat};
 use wrench::{RawSample, WrenchPipeline};
@@ -285,9 +287,26 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
     let mut references = cell.publisher::<CompliantReference>().on_bus(p)?;
     let mut wrenches = cell.publisher::<WrenchState>().on_bus(p)?;
     let mut energies = cell.publisher::<AdmittanceEnergy>().on_bus(p)?;
+    let mut in_force = cell.publisher::<AdmittanceGainsInForce>().on_bus(p)?;
     let started_ns = bus::monotonic_ns();
     let goal_limits = ap.goal_limits;
-    let running_law = ap.law.clone();
+    let mut running_law = ap.law.clone();
+    let mut answers = GainAnswers {
+        sequence: 0,
+        period_ns: ap.period_ns,
+        started_ns,
+        last_ns: 0,
+    };
+    let e0 = core.law_energy();
+    answers.publish(
+        &mut in_force,
+        &running_law,
+        AdmittanceGainsInForce::START,
+        None,
+        (0, 0, 0),
+        (e0, e0),
+        "",
+    );
     let mut beat = Beat::new(&cell, p)?;
     let dt = ap.period_ns as f64 * 1e-9;
     let mut pace = StateFeed {
@@ -375,14 +394,59 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
                 tracing::warn!("admittance: {e}");
             }
         }
-        // a new gain set: validated, refused sets leave the running gains
-        let _ = gains.for_each(|g| match gains_of(g, &running_law) {
-            Ok(law) => match core.set_gains(&law) {
-                Ok(()) => tracing::info!("admittance: new gains: {law:?}"),
-                Err(e) => tracing::warn!("admittance: gain set refused: {e}"),
-            },
-            Err(e) => tracing::warn!("admittance: gain set refused: {e}"),
+        // a new gain set: validated (the running law's, positive definite, within the
+        // supervisor's bounds, a finite energy), refused sets leave the running gains; each is
+        // answered on admittance/gains_in_force, from this cycle on
+        let cycle = state.header.sequence;
+        let _ = gains.for_each(|g| {
+            if !g.header.is_valid() {
+                return;
+            }
+            let request = (g.header.sequence, g.header.timestamp_ns, cycle);
+            let before = core.law_energy();
+            match apply_gains(g, &running_law, &ap.gain_bounds, &mut core) {
+                Ok(law) => {
+                    tracing::info!("admittance: new gains: {law:?}");
+                    running_law = law;
+                    let after = core.law_energy();
+                    answers.publish(
+                        &mut in_force,
+                        &running_law,
+                        AdmittanceGainsInForce::APPLIED,
+                        None,
+                        request,
+                        (before, after),
+                        "",
+                    );
+                }
+                Err((cause, why)) => {
+                    tracing::warn!("admittance: gain set refused: {why}");
+                    answers.publish(
+                        &mut in_force,
+                        &running_law,
+                        AdmittanceGainsInForce::REFUSED,
+                        Some(cause),
+                        request,
+                        (before, before),
+                        &why,
+                    );
+                }
+            }
         });
+        // the gains in force once a second, for a late reader (a recorder)
+        let now_ns = bus::monotonic_ns();
+        if now_ns.saturating_sub(answers.last_ns) >= 1_000_000_000 {
+            let e = core.law_energy();
+            answers.publish(
+                &mut in_force,
+                &running_law,
+                AdmittanceGainsInForce::PERIODIC,
+                None,
+                (0, 0, cycle),
+                (e, e),
+                "",
+            );
+        }
         // an operator's tare or tool change (validated by the pipeline)
         let _ = operator.for_each(|c| match c.command {
             OperatorCommand::TARE => match core.pipeline_mut().tare() {
@@ -540,12 +604,133 @@ struct OtherLaw<'a> {
 
 impl core::fmt::Display for OtherLaw<'_> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let given = match self.given {
+            AdmittanceGains::ACLOG => "aclog".to_string(),
+            AdmittanceGains::ACLOG_ONLY => "aclog_only".to_string(),
+            AdmittanceGains::ACIM => "acim".to_string(),
+            other => format!("number {other}"),
+        };
         write!(
             f,
-            "law {} is not the running law ({:?}); the law is not switched while running",
-            self.given, self.running
+            "law {given} is not the running law, {} (not switched while running)",
+            self.running.kind()
         )
     }
+}
+
+/// The answers to gain sets (`admittance/gains_in_force`).
+struct GainAnswers {
+    sequence: u64,
+    period_ns: u64,
+    started_ns: u64,
+    last_ns: u64,
+}
+
+impl GainAnswers {
+    /// Publishes `law` as in force with `outcome`; `request` is `(sequence, stamp, cycle)`,
+    /// `energy` the law's stored energy before and after.
+    #[allow(clippy::too_many_arguments)]
+    fn publish(
+        &mut self,
+        out: &mut bus::Publisher<AdmittanceGainsInForce>,
+        law: &AdmittanceLaw,
+        outcome: u32,
+        cause: Option<GainRefusal>,
+        request: (u64, u64, u64),
+        energy: (f64, f64),
+        why: &str,
+    ) {
+        self.sequence += 1;
+        let now_ns = bus::monotonic_ns();
+        let (kind, inertia, damping, stiffness) = message_gains(law);
+        let mut m = AdmittanceGainsInForce {
+            header: bus::Header::new(self.sequence, now_ns, true),
+            request_sequence: request.0,
+            request_stamp_ns: request.1,
+            outcome,
+            cause: cause.map_or(0, GainRefusal::code),
+            law: kind,
+            inertia,
+            damping,
+            stiffness,
+            period_ns: self.period_ns,
+            cycle: request.2,
+            started_ns: self.started_ns,
+            energy_before: energy.0,
+            energy_after: energy.1,
+            ..AdmittanceGainsInForce::default()
+        };
+        m.set_text(why);
+        if m.all_finite() {
+            let _ = out.publish(&m);
+        } else {
+            // a non-finite energy is not published (the gains are said without it)
+            m.energy_before = 0.0;
+            m.energy_after = 0.0;
+            let _ = out.publish(&m);
+        }
+        self.last_ns = now_ns;
+    }
+}
+
+/// A law's gains as the messages carry them: `(law, inertia, damping, stiffness)`.
+fn message_gains(law: &AdmittanceLaw) -> (u32, [f64; 6], [f64; 6], [f64; 6]) {
+    let both = |r: &[f64; 3], t: &[f64; 3]| [r[0], r[1], r[2], t[0], t[1], t[2]];
+    match law {
+        AdmittanceLaw::Aclog {
+            inertia,
+            damping,
+            stiffness_rotation,
+            stiffness_translation,
+        } => (
+            AdmittanceGains::ACLOG,
+            *inertia,
+            *damping,
+            both(stiffness_rotation, stiffness_translation),
+        ),
+        AdmittanceLaw::AclogOnly {
+            inertia,
+            damping,
+            stiffness,
+        } => (AdmittanceGains::ACLOG_ONLY, *inertia, *damping, *stiffness),
+        AdmittanceLaw::Acim {
+            inertia,
+            damping,
+            stiffness_rotation,
+            stiffness_translation,
+        } => (
+            AdmittanceGains::ACIM,
+            *inertia,
+            *damping,
+            both(stiffness_rotation, stiffness_translation),
+        ),
+    }
+}
+
+/// A gain set off the bus, checked and applied: the running law's kind, positive definite,
+/// within `bounds`, a finite energy; the cause and the words otherwise (nothing changed).
+fn apply_gains(
+    g: &AdmittanceGains,
+    running: &AdmittanceLaw,
+    bounds: &control::admittance::GainBounds,
+    core: &mut AdmittanceCore,
+) -> Result<AdmittanceLaw, (GainRefusal, String)> {
+    use control::admittance::AdmittanceGainError as E;
+    let law = gains_of(g, running).map_err(|e| (GainRefusal::NotTheRunningLaw, e.to_string()))?;
+    control::admittance::AdmittanceController::new(&law)
+        .map_err(|e| (GainRefusal::NotPositiveDefinite, e.to_string()))?;
+    bounds
+        .check(&law)
+        .map_err(|e| (GainRefusal::OutOfBounds, e.to_string()))?;
+    core.set_gains(&law).map_err(|e| {
+        let cause = match e {
+            E::Law(_) => GainRefusal::NotPositiveDefinite,
+            E::OtherLaw { .. } => GainRefusal::NotTheRunningLaw,
+            E::NonFiniteEnergy => GainRefusal::EnergyNotFinite,
+        };
+        (cause, e.to_string())
+    })?;
+    Ok(law)
 }
 
 /// The gain set of a message, as the running law's kind (another law is refused).

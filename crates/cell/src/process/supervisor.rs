@@ -7,8 +7,9 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
-    AdmittanceEnergy, Cell, CellStatus, CompliantReference, CycleStats, FtSample, Heartbeat,
-    OperatorCommand, Process, RobotState, ServoStatus, SupervisorCommand, WrenchState,
+    AdmittanceEnergy, AdmittanceGainsInForce, Cell, CellStatus, CompliantReference, CycleStats,
+    FtSample, Heartbeat, OperatorCommand, Process, RobotState, ServoStatus, SupervisorCommand,
+    WrenchState,
 };
 use dq::UnitDualQuat;
 
@@ -35,6 +36,7 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let mut wrenches = cell.subscriber::<WrenchState>().on_bus(p)?;
     let mut raw = cell.subscriber::<FtSample>().on_bus(p)?;
     let mut energies = cell.subscriber::<AdmittanceEnergy>().on_bus(p)?;
+    let mut gains = cell.subscriber::<AdmittanceGainsInForce>().on_bus(p)?;
     let mut operator = cell.subscriber::<OperatorCommand>().on_bus(p)?;
     let mut servo_status = cell.subscriber::<ServoStatus>().on_bus(p)?;
     let mut commands = cell.publisher::<SupervisorCommand>().on_bus(p)?;
@@ -154,11 +156,18 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
         }
         core.sequence_gap(Watched::RawWrench, missing);
         // the passivity monitor
+        // (the gain changes first: the admittance publishes one before the account that
+        // carries its energy jump)
+        let _ = gains.for_each(|g| {
+            if g.outcome == AdmittanceGainsInForce::APPLIED && g.header.is_valid() {
+                core.gain_change(g.started_ns, g.cycle, g.energy_after - g.energy_before);
+            }
+        });
         let mut newest_energy = None;
         let _ = energies.for_each(|e| newest_energy = Some(*e));
         if let Some(e) = newest_energy {
             seen_ns[4] = Some(e.header.timestamp_ns);
-            core.check_energy(t, e.generated, e.started_ns);
+            core.check_energy_at(t, e.generated, e.started_ns, e.header.sequence);
         }
         // freshness of every topic that has spoken
         for (k, ts) in seen_ns.iter().enumerate() {

@@ -234,3 +234,182 @@ impl AdmittanceLaw {
         })
     }
 }
+
+/// The range every diagonal entry of a gain set sent while running must lie in
+/// (`[supervisor.gain_bounds]`): `[min, max]` per key of `[admittance.law]`. ACLogOnly's
+/// `stiffness` takes `stiffness_rotation`'s range for its first three entries and
+/// `stiffness_translation`'s for the last three.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GainBounds {
+    /// `M_d`'s entries (kg m^2 for rotation, kg for translation).
+    pub inertia: [f64; 2],
+    /// `B_d`'s entries.
+    pub damping: [f64; 2],
+    /// `K_phi`'s entries (ACLogOnly: `K_d`'s first three).
+    pub stiffness_rotation: [f64; 2],
+    /// `K_p`'s entries (ACLogOnly: `K_d`'s last three).
+    pub stiffness_translation: [f64; 2],
+}
+
+impl Default for GainBounds {
+    /// Wide enough for every law of the thesis's experiments (E5-E11), narrow enough to refuse
+    /// a typing slip of three orders of magnitude.
+    fn default() -> Self {
+        GainBounds {
+            inertia: [0.01, 100.0],
+            damping: [0.1, 10_000.0],
+            stiffness_rotation: [0.01, 2_000.0],
+            stiffness_translation: [0.1, 20_000.0],
+        }
+    }
+}
+
+/// A gain outside its [`GainBounds`]: the key, the entry (0-based), its value and the range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GainOutOfBounds {
+    /// The key of `[admittance.law]`.
+    pub key: &'static str,
+    /// The entry of its diagonal (0-based).
+    pub index: usize,
+    /// The value given.
+    pub value: f64,
+    /// The range `[min, max]`.
+    pub bounds: [f64; 2],
+}
+
+impl fmt::Display for GainOutOfBounds {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}[{}] = {} is outside [{}, {}]",
+            self.key, self.index, self.value, self.bounds[0], self.bounds[1]
+        )
+    }
+}
+
+impl std::error::Error for GainOutOfBounds {}
+
+impl GainBounds {
+    /// The key whose range is not `0 <= min < max`, both finite, if any.
+    #[must_use]
+    pub fn invalid_key(&self) -> Option<&'static str> {
+        [
+            ("inertia", self.inertia),
+            ("damping", self.damping),
+            ("stiffness_rotation", self.stiffness_rotation),
+            ("stiffness_translation", self.stiffness_translation),
+        ]
+        .into_iter()
+        .find(|(_, [lo, hi])| !(lo.is_finite() && hi.is_finite() && *lo >= 0.0 && lo < hi))
+        .map(|(k, _)| k)
+    }
+
+    /// Whether every entry of `law` is within its range; the first one outside otherwise, in
+    /// the order of the configuration.
+    pub fn check(&self, law: &AdmittanceLaw) -> Result<(), GainOutOfBounds> {
+        let within = |key: &'static str, v: &[f64], bounds: [f64; 2], offset: usize| match v
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !(**x >= bounds[0] && **x <= bounds[1]))
+        {
+            Some((i, x)) => Err(GainOutOfBounds {
+                key,
+                index: i + offset,
+                value: *x,
+                bounds,
+            }),
+            None => Ok(()),
+        };
+        match law {
+            AdmittanceLaw::Aclog {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            }
+            | AdmittanceLaw::Acim {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            } => {
+                within("inertia", inertia, self.inertia, 0)?;
+                within("damping", damping, self.damping, 0)?;
+                within(
+                    "stiffness_rotation",
+                    stiffness_rotation,
+                    self.stiffness_rotation,
+                    0,
+                )?;
+                within(
+                    "stiffness_translation",
+                    stiffness_translation,
+                    self.stiffness_translation,
+                    0,
+                )
+            }
+            AdmittanceLaw::AclogOnly {
+                inertia,
+                damping,
+                stiffness,
+            } => {
+                within("inertia", inertia, self.inertia, 0)?;
+                within("damping", damping, self.damping, 0)?;
+                within("stiffness", &stiffness[..3], self.stiffness_rotation, 0)?;
+                within("stiffness", &stiffness[3..], self.stiffness_translation, 3)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod bounds_tests {
+    use super::*;
+
+    #[test]
+    fn bounds_refuse_the_first_entry_outside_and_name_it() {
+        let b = GainBounds::default();
+        assert_eq!(b.invalid_key(), None);
+        assert_eq!(b.check(&AdmittanceLaw::default_aclog()), Ok(()));
+        let AdmittanceLaw::Aclog {
+            inertia, damping, ..
+        } = AdmittanceLaw::default_aclog()
+        else {
+            unreachable!()
+        };
+        let law = AdmittanceLaw::Aclog {
+            inertia,
+            damping,
+            stiffness_rotation: [20.0; 3],
+            stiffness_translation: [20.0, 20.0, 50_000.0],
+        };
+        let e = b.check(&law).unwrap_err();
+        assert_eq!(
+            (e.key, e.index, e.value),
+            ("stiffness_translation", 2, 50_000.0)
+        );
+        assert_eq!(
+            e.to_string(),
+            "stiffness_translation[2] = 50000 is outside [0.1, 20000]"
+        );
+        let only = AdmittanceLaw::AclogOnly {
+            inertia: [1.0; 6],
+            damping: [10.0; 6],
+            stiffness: [10.0, 10.0, 10.0, 10.0, 10.0, 0.01],
+        };
+        let e = b.check(&only).unwrap_err();
+        assert_eq!((e.key, e.index), ("stiffness", 5));
+        let nan = AdmittanceLaw::AclogOnly {
+            inertia: [f64::NAN; 6],
+            damping: [10.0; 6],
+            stiffness: [10.0; 6],
+        };
+        assert_eq!(b.check(&nan).unwrap_err().key, "inertia");
+        let bad = GainBounds {
+            damping: [5.0, 1.0],
+            ..b
+        };
+        assert_eq!(bad.invalid_key(), Some("damping"));
+    }
+}

@@ -33,7 +33,7 @@ pub use aclog::{AcLog, AcLogParams, aclog_stiffness_matrix, aclog_stiffness_wren
 pub use aclog_only::{AcLogOnly, AcLogOnlyParams};
 pub use aclog_twist::{AcLogTwist, TwistAdmittanceInput};
 pub use controller::{AdmittanceController, AdmittanceGainError};
-pub use law::{AdmittanceKind, AdmittanceLaw, AdmittanceLawError};
+pub use law::{AdmittanceKind, AdmittanceLaw, AdmittanceLawError, GainBounds, GainOutOfBounds};
 pub use whole_body::{WholeBodyAdmittance, WholeBodyAdmittanceInput, WholeBodyCompliant};
 
 use core::fmt;

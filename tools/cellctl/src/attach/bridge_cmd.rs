@@ -195,6 +195,24 @@ impl Channels {
             )?,
         );
         json.insert(
+            "/gains",
+            json_channel(
+                ctx,
+                "/gains",
+                bus::AdmittanceGainsInForce::TYPE_NAME,
+                &message_schema::<bus::AdmittanceGainsInForce>(),
+            )?,
+        );
+        json.insert(
+            "/conditioning",
+            json_channel(
+                ctx,
+                "/conditioning",
+                bus::InnerLoopConditioning::TYPE_NAME,
+                &message_schema::<bus::InnerLoopConditioning>(),
+            )?,
+        );
+        json.insert(
             "/stats",
             json_channel(
                 ctx,
@@ -361,7 +379,15 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
     let (cell, _) = attach(&name)?;
     // the reference before the state: each pass drains up to a queue of states (64), whose
     // frames then carry the newest x_c and x_d, from the first pass on
-    let topics = ["reference", "state", "wrench", "status", "heartbeat"];
+    let topics = [
+        "reference",
+        "state",
+        "wrench",
+        "status",
+        "heartbeat",
+        "admittance/gains_in_force",
+        "servo/conditioning",
+    ];
     let mut subs = Vec::with_capacity(topics.len());
     for t in topics {
         subs.push(super::subscribe_any(&cell, t)?);
@@ -475,6 +501,11 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
                             last_status = Some(key);
                         }
                     }
+                } else if let Some(g) = any_msg.downcast_ref::<bus::AdmittanceGainsInForce>() {
+                    // every one: a change of gains is rare and each answer matters
+                    channels.json("/gains", &Decode::json(g), g.header.timestamp_ns);
+                } else if let Some(c) = any_msg.downcast_ref::<bus::InnerLoopConditioning>() {
+                    channels.json("/conditioning", &Decode::json(c), c.header.timestamp_ns);
                 } else if let Some(h) = any_msg.downcast_ref::<Heartbeat>()
                     && let Some(p) = h.sender().filter(|p| *p != Process::Servo)
                 {

@@ -557,6 +557,97 @@ impl Decode for bus::ServoStatus {
     }
 }
 
+/// The words of a gain set's outcome (`AdmittanceGainsInForce.outcome`).
+#[must_use]
+pub fn gains_outcome_name(outcome: u32) -> &'static str {
+    match outcome {
+        bus::AdmittanceGainsInForce::START => "in force at start",
+        bus::AdmittanceGainsInForce::APPLIED => "applied",
+        bus::AdmittanceGainsInForce::REFUSED => "refused",
+        bus::AdmittanceGainsInForce::PERIODIC => "in force",
+        _ => "unknown outcome",
+    }
+}
+
+impl Decode for bus::AdmittanceGainsInForce {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "request_sequence": self.request_sequence,
+            "request_stamp_ns": self.request_stamp_ns,
+            "outcome": self.outcome,
+            "cause": self.cause,
+            "law": self.law,
+            "reserved": self.reserved,
+            "inertia": self.inertia,
+            "damping": self.damping,
+            "stiffness": self.stiffness,
+            "period_ns": self.period_ns,
+            "cycle": self.cycle,
+            "started_ns": self.started_ns,
+            "energy_before": self.energy_before,
+            "energy_after": self.energy_after,
+            "text": self.text(),
+        })
+    }
+    fn human(&self) -> String {
+        let why = if self.outcome == bus::AdmittanceGainsInForce::REFUSED {
+            format!(
+                " ({}: {})",
+                bus::cause::gain_refusal_text(self.cause),
+                self.text()
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            "{} {}{why} request #{} law {} M={} B={} K={} dt={:.6}s E {:.4} -> {:.4} J",
+            head(&self.header),
+            gains_outcome_name(self.outcome),
+            self.request_sequence,
+            self.law,
+            list(&self.inertia, 2),
+            list(&self.damping, 2),
+            list(&self.stiffness, 2),
+            self.period_ns as f64 * 1e-9,
+            self.energy_before,
+            self.energy_after
+        )
+    }
+}
+
+impl Decode for bus::InnerLoopConditioning {
+    fn json(&self) -> Value {
+        json!({
+            "header": header(&self.header),
+            "n": self.n,
+            "mode": self.mode,
+            "q": self.q,
+            "cond_mass": self.cond_mass,
+            "cond_model": self.cond_model,
+            "manipulability": self.manipulability,
+        })
+    }
+    fn human(&self) -> String {
+        if self.mode == bus::JointCommand::MODE_TORQUE {
+            format!(
+                "{} torque cond(M)={:.1} cond(model)={:.1} q={}",
+                head(&self.header),
+                self.cond_mass,
+                self.cond_model,
+                list(joints(&self.q, self.n), 3)
+            )
+        } else {
+            format!(
+                "{} position manipulability={:.5} q={}",
+                head(&self.header),
+                self.manipulability,
+                list(joints(&self.q, self.n), 3)
+            )
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

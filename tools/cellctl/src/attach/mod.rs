@@ -12,6 +12,7 @@
 pub mod bridge_cmd;
 pub mod decode;
 pub mod echo_cmd;
+pub mod gains_cmd;
 pub mod goal_cmd;
 pub mod hz_cmd;
 pub mod jsonschema;
@@ -283,6 +284,14 @@ macro_rules! with_topic {
                 type $t = bus::ServoStatus;
                 $body
             }
+            "admittance/gains_in_force" => {
+                type $t = bus::AdmittanceGainsInForce;
+                $body
+            }
+            "servo/conditioning" => {
+                type $t = bus::InnerLoopConditioning;
+                $body
+            }
             _ => $otherwise,
         }
     };
@@ -318,6 +327,8 @@ impl Stream for bus::AdmittanceEnergy {}
 impl Stream for bus::AdmittanceGains {}
 impl Stream for bus::SimFault {}
 impl Stream for bus::ServoStatus {}
+impl Stream for bus::AdmittanceGainsInForce {}
+impl Stream for bus::InnerLoopConditioning {}
 
 /// A received message of any topic, type-erased, for the commands that read many topics at
 /// once (`record`, `bridge`).
