@@ -165,6 +165,12 @@ pub struct ServoCore {
 }
 
 impl ServoCore {
+    /// The inner loop (its adaptive estimates, for the conditioning the servo publishes).
+    #[must_use]
+    pub fn inner(&self) -> &MotionController {
+        &self.inner
+    }
+
     /// The core for `chain` with `inner`, the joint filter's `alpha` (5.3) and the hold's
     /// deceleration (rad/s^2) in position mode.
     pub fn new(

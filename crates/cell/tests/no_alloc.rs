@@ -89,6 +89,12 @@ fn a_servo_cycle_does_not_allocate_in_either_mode() {
             }
         });
         assert_eq!(n, 0, "{inner:?}: {n} allocations in 500 servo cycles");
+        // the conditioning the servo publishes after its answers (issue 18)
+        let mut c = control::conditioning::Conditioning::new(&chain);
+        let _ = c.of(&chain, servo.inner(), &q).unwrap();
+        let (n, v) = count(|| c.of(&chain, servo.inner(), &q).unwrap());
+        assert_eq!(n, 0, "{inner:?}: the conditioning allocated {n} times");
+        assert!(v.0 > 1.0 || v.2 > 0.0, "{inner:?}: {v:?}");
     }
 }
 

@@ -14,6 +14,7 @@
 //! client's sample, or a minimum-jerk move, within the supervisor's [`goal::GoalLimits`].
 
 pub mod admittance;
+pub mod conditioning;
 pub mod dynamic;
 pub mod filter;
 pub mod goal;

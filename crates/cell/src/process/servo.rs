@@ -6,8 +6,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
-    Cell, CompliantReference, CycleStats, FtSample, Heartbeat, JointCommand, Process, RobotState,
-    ServoStatus, SupervisorCommand,
+    Cell, CompliantReference, CycleStats, FtSample, Heartbeat, InnerLoopConditioning,
+    JointCommand, Process, RobotState, ServoStatus, SupervisorCommand,
 };
 use control::admittance::PoseTrajectory;
 use dq::{DualQuat, UnitDualQuat};
@@ -210,6 +210,43 @@ fn hold_code(mode: ServoMode, cause: Option<HoldCause>) -> u32 {
     }
 }
 
+/// How often the servo publishes its inner loop's conditioning (ns of servo cycles): 10 Hz.
+pub const CONDITIONING_PERIOD_NS: u64 = 100_000_000;
+
+/// The inner loop's conditioning at the measured `q` of cycle `k` (after the cycle's answer:
+/// an eigen-decomposition or a Cholesky factor of the chain's size, on preallocated storage).
+fn publish_conditioning(
+    c: &mut control::conditioning::Conditioning,
+    out: &mut bus::Publisher<InnerLoopConditioning>,
+    chain: &model::SerialChain,
+    inner: &control::motion::MotionController,
+    q: &[f64],
+    k: u64,
+    torque: bool,
+) {
+    let Ok((cond_mass, cond_model, manipulability)) = c.of(chain, inner, q) else {
+        return;
+    };
+    let n = q.len().min(bus::MAX_JOINTS);
+    let mut m = InnerLoopConditioning {
+        header: bus::Header::new(k, bus::monotonic_ns(), true),
+        n: n as u32,
+        mode: if torque {
+            JointCommand::MODE_TORQUE
+        } else {
+            JointCommand::MODE_POSITION
+        },
+        cond_mass,
+        cond_model,
+        manipulability,
+        ..InnerLoopConditioning::default()
+    };
+    m.q[..n].copy_from_slice(&q[..n]);
+    if m.all_finite() {
+        let _ = out.publish(&m);
+    }
+}
+
 /// The servo process of `plan`, until `stop`. Between receiving a measurement and answering it
 /// the servo does only the control step (its inputs are the newest supervisor word and
 /// reference); the robot state, its status, the heartbeat and the logs come after the answer
@@ -253,6 +290,13 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
     let mut last_run_ns: Option<u64> = None;
     let mut reference: Option<CompliantReference> = None;
     let mut pose_data = model::ChainData::new(chain);
+    // the inner loop's conditioning, every CONDITIONING_PERIOD_NS of servo cycles, after the
+    // answer (docs/controllers.md)
+    let mut conditioning = control::conditioning::Conditioning::new(chain);
+    let mut conditioning_out = cell
+        .publisher::<InnerLoopConditioning>()
+        .on_bus(Process::Servo)?;
+    let conditioning_every = (CONDITIONING_PERIOD_NS / period_ns.max(1)).max(1);
     beat.send(Heartbeat::READY, CycleStats::default(), true);
     tracing::info!("servo: {} at {} Hz", chain.name(), sp.rate_hz);
     while !stop.load(Ordering::Relaxed) {
@@ -382,6 +426,17 @@ pub fn run_servo(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
         // after the answer: the state, the status, the heartbeat, the logs
         if !state_out {
             publish_state(&mut state, stats);
+        }
+        if k % conditioning_every == 0 {
+            publish_conditioning(
+                &mut conditioning,
+                &mut conditioning_out,
+                chain,
+                core.inner(),
+                q,
+                k,
+                torque,
+            );
         }
         status.last_measurement_ns = Some(received_ns);
         status.send(

@@ -34,19 +34,19 @@ Exit status: 0 shown or applied, 1 output failed, 2 bad input or refused (the ru
 kept), 3 no such cell or no admittance answered.")]
 pub struct GainsArgs {
     /// `M_d`'s diagonal (6 numbers, rotation first).
-    #[arg(long, value_name = "V6")]
+    #[arg(long, value_name = "V6", allow_hyphen_values = true)]
     pub inertia: Option<String>,
     /// `B_d`'s diagonal (6).
-    #[arg(long, value_name = "V6")]
+    #[arg(long, value_name = "V6", allow_hyphen_values = true)]
     pub damping: Option<String>,
     /// `K_phi`'s diagonal (3; ACLog, ACIm).
-    #[arg(long, value_name = "V3")]
+    #[arg(long, value_name = "V3", allow_hyphen_values = true)]
     pub stiffness_rotation: Option<String>,
     /// `K_p`'s diagonal (3; ACLog, ACIm).
-    #[arg(long, value_name = "V3")]
+    #[arg(long, value_name = "V3", allow_hyphen_values = true)]
     pub stiffness_translation: Option<String>,
     /// `K_d`'s diagonal (6; ACLogOnly).
-    #[arg(long, value_name = "V6")]
+    #[arg(long, value_name = "V6", allow_hyphen_values = true)]
     pub stiffness: Option<String>,
     /// Print the running gains as the TOML of `[admittance.law]` (the default without a
     /// change).
