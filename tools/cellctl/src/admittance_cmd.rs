@@ -17,10 +17,30 @@ use crate::CliError;
 
 /// Arguments of `cellctl admittance`.
 #[derive(Args)]
+#[command(after_help = "Examples:\n  \
+cellctl admittance --scenario config/scenarios/e7_rotation_switched.toml\n  \
+cellctl admittance --replay push.mcap --out replay\n  \
+cellctl admittance --replay push.mcap --stiffness-translation 400,400,400 --out stiff\n\n\
+--replay runs a recording of `cellctl record` (topics reference, wrench, state, \
+admittance/gains_in_force) through the same law: its compensated wrench and goal, from its \
+first tracked x_c at rest, with its own gains (and their changes) or, with gain options, \
+those. It prints (or writes into --out DIR as replay.json) the scenario's JSON with a `replay` \
+object, and draws the recorded and the replayed x_c (DIR/replay.png, or FILE-replay.png \
+beside the recording).\n\n\
+Exit status: 0 ok, 1 output failed, 2 bad input.")]
 pub struct AdmittanceArgs {
     /// The scenario (TOML), e.g. config/scenarios/e7_rotation_switched.toml.
-    #[arg(long, value_name = "FILE")]
-    scenario: String,
+    #[arg(long, value_name = "FILE", conflicts_with = "replay")]
+    scenario: Option<String>,
+    /// A recording of `cellctl record` to replay through the law.
+    #[arg(long, value_name = "FILE.mcap")]
+    replay: Option<std::path::PathBuf>,
+    /// With --replay: other gains than the recording's (the keys not given stay as recorded).
+    #[command(flatten)]
+    gains: crate::attach::gains_cmd::GainFlags,
+    /// With --replay: write replay.json and replay.png into this folder (made if missing).
+    #[arg(long, value_name = "DIR")]
+    out: Option<std::path::PathBuf>,
 }
 
 #[derive(Deserialize)]
@@ -362,9 +382,71 @@ fn output(times: &RawTimes, run: &FreeBodyRun) -> Value {
     })
 }
 
+/// `cellctl admittance --replay`.
+fn run_replay(args: &AdmittanceArgs, file: &Path) -> Result<(), CliError> {
+    use crate::attach::gains_cmd::GainChanges;
+    let changes = GainChanges::parse(&args.gains)?;
+    let run = crate::replay::recorded_run(file)?;
+    let law = if changes.is_empty() {
+        None
+    } else {
+        Some(changes.apply(&run.law)?)
+    };
+    let r = crate::replay::replay(&run, law.as_ref())?;
+    let v = crate::replay::replay_json(&run, &r, file);
+    let stem = file.file_stem().map_or_else(
+        || "replay".to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    let title = format!("x_c recorded ({stem}) and replayed");
+    match &args.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::Output(format!("cannot make the folder {}: {e}", dir.display()))
+            })?;
+            let json_path = dir.join("replay.json");
+            std::fs::write(&json_path, v.to_string()).map_err(|e| {
+                CliError::Output(format!("cannot write {}: {e}", json_path.display()))
+            })?;
+            let png = dir.join("replay.png");
+            crate::replay::replay_plot(&r, &png, &title)?;
+            crate::print_line(&format!(
+                "replayed {} cycles of {}: x_c within {:.3e} m and {:.3e} rad of the recorded; \
+                 wrote {} and {}",
+                r.cycles.len(),
+                file.display(),
+                r.max_translation_difference,
+                r.max_rotation_difference,
+                json_path.display(),
+                png.display()
+            ))
+        }
+        None => {
+            let png = file.with_file_name(format!("{stem}-replay.png"));
+            crate::replay::replay_plot(&r, &png, &title)?;
+            crate::print_line(&v.to_string())
+        }
+    }
+}
+
 /// Runs `cellctl admittance`.
 pub fn run(args: &AdmittanceArgs) -> Result<(), CliError> {
-    let (mut law, times, wrench) = load(&args.scenario)?;
+    if let Some(file) = &args.replay {
+        return run_replay(args, file);
+    }
+    let Some(scenario) = &args.scenario else {
+        return Err(CliError::Input(
+            "give --scenario FILE.toml (a free-body run) or --replay FILE.mcap (a recording)"
+                .into(),
+        ));
+    };
+    if !crate::attach::gains_cmd::GainChanges::parse(&args.gains)?.is_empty() || args.out.is_some()
+    {
+        return Err(CliError::Input(
+            "the gain options and --out are --replay's; a scenario writes its gains itself".into(),
+        ));
+    }
+    let (mut law, times, wrench) = load(scenario)?;
     let run = law
         .run(times.dt, times.duration, &times.sample_times, |t| {
             wrench.at(t)

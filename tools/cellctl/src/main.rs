@@ -10,6 +10,7 @@ mod attach;
 mod experiment_cmd;
 mod fs_source;
 mod model_cmd;
+mod replay;
 mod tool_identify_cmd;
 
 use std::process::ExitCode;
@@ -29,7 +30,7 @@ enum Command {
     /// Evaluate a robot description at a configuration and print one JSON object.
     Model(model_cmd::ModelArgs),
     /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
-    /// object.
+    /// object; or replay a recording through it (`--replay`).
     Admittance(admittance_cmd::AdmittanceArgs),
     /// Reproduce the thesis's results table in simulation (E1-E11, or all): CSV, PNG plots and a
     /// summary per experiment.

@@ -6,8 +6,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bus::{
-    Cell, CompliantReference, CycleStats, FtSample, Heartbeat, InnerLoopConditioning,
-    JointCommand, Process, RobotState, ServoStatus, SupervisorCommand,
+    Cell, CompliantReference, CycleStats, FtSample, Heartbeat, InnerLoopConditioning, JointCommand,
+    Process, RobotState, ServoStatus, SupervisorCommand,
 };
 use control::admittance::PoseTrajectory;
 use dq::{DualQuat, UnitDualQuat};

@@ -33,6 +33,23 @@ one is refused.\n\n\
 Exit status: 0 shown or applied, 1 output failed, 2 bad input or refused (the running gains are \
 kept), 3 no such cell or no admittance answered.")]
 pub struct GainsArgs {
+    #[command(flatten)]
+    pub gains: GainFlags,
+    /// Print the running gains as the TOML of `[admittance.law]` (the default without a
+    /// change).
+    #[arg(long)]
+    pub show: bool,
+    /// How long to wait for the admittance's answer.
+    #[arg(long, value_name = "DURATION", default_value = "3s")]
+    pub timeout: String,
+    #[command(flatten)]
+    pub cell: CellArg,
+}
+
+/// The keys of `[admittance.law]` as options (`cellctl gains`, `cellctl admittance --replay`):
+/// any subset.
+#[derive(Args, Debug, Clone, Default)]
+pub struct GainFlags {
     /// `M_d`'s diagonal (6 numbers, rotation first).
     #[arg(long, value_name = "V6", allow_hyphen_values = true)]
     pub inertia: Option<String>,
@@ -48,15 +65,6 @@ pub struct GainsArgs {
     /// `K_d`'s diagonal (6; ACLogOnly).
     #[arg(long, value_name = "V6", allow_hyphen_values = true)]
     pub stiffness: Option<String>,
-    /// Print the running gains as the TOML of `[admittance.law]` (the default without a
-    /// change).
-    #[arg(long)]
-    pub show: bool,
-    /// How long to wait for the admittance's answer.
-    #[arg(long, value_name = "DURATION", default_value = "3s")]
-    pub timeout: String,
-    #[command(flatten)]
-    pub cell: CellArg,
 }
 
 /// The changes a command line asks for, parsed (every vector of its size, finite).
@@ -89,7 +97,7 @@ impl GainChanges {
     ///
     /// # Errors
     /// A vector of the wrong size or not finite, naming its flag.
-    pub fn parse(args: &GainsArgs) -> Result<GainChanges, CliError> {
+    pub fn parse(args: &GainFlags) -> Result<GainChanges, CliError> {
         Ok(GainChanges {
             inertia: vector("--inertia", args.inertia.as_ref())?,
             damping: vector("--damping", args.damping.as_ref())?,
@@ -136,6 +144,71 @@ impl GainChanges {
             stiffness,
             ..AdmittanceGains::default()
         }
+    }
+}
+
+impl GainChanges {
+    /// `law` with these changes (offline: `--stiffness` makes it ACLogOnly, the split
+    /// stiffnesses ACLog unless it is ACIm), validated.
+    ///
+    /// # Errors
+    /// The changed law does not validate (not positive definite), naming the key.
+    pub fn apply(&self, law: &AdmittanceLaw) -> Result<AdmittanceLaw, CliError> {
+        let in_force = in_force_of(law);
+        let r = self.request(&in_force);
+        let changed = law_of(&AdmittanceGainsInForce {
+            law: r.law,
+            inertia: r.inertia,
+            damping: r.damping,
+            stiffness: r.stiffness,
+            ..in_force
+        })
+        .unwrap_or_else(|| law.clone());
+        control::admittance::AdmittanceController::new(&changed)
+            .map_err(|e| input(format!("the replay's gains: {e}")))?;
+        Ok(changed)
+    }
+}
+
+/// A law's gains as the bus carries them (the other fields zero).
+#[must_use]
+pub fn in_force_of(law: &AdmittanceLaw) -> AdmittanceGainsInForce {
+    let both = |r: &[f64; 3], t: &[f64; 3]| [r[0], r[1], r[2], t[0], t[1], t[2]];
+    let (kind, inertia, damping, stiffness) = match law {
+        AdmittanceLaw::Aclog {
+            inertia,
+            damping,
+            stiffness_rotation,
+            stiffness_translation,
+        } => (
+            AdmittanceGains::ACLOG,
+            *inertia,
+            *damping,
+            both(stiffness_rotation, stiffness_translation),
+        ),
+        AdmittanceLaw::AclogOnly {
+            inertia,
+            damping,
+            stiffness,
+        } => (AdmittanceGains::ACLOG_ONLY, *inertia, *damping, *stiffness),
+        AdmittanceLaw::Acim {
+            inertia,
+            damping,
+            stiffness_rotation,
+            stiffness_translation,
+        } => (
+            AdmittanceGains::ACIM,
+            *inertia,
+            *damping,
+            both(stiffness_rotation, stiffness_translation),
+        ),
+    };
+    AdmittanceGainsInForce {
+        law: kind,
+        inertia,
+        damping,
+        stiffness,
+        ..AdmittanceGainsInForce::default()
     }
 }
 
@@ -221,7 +294,7 @@ fn wait_for(
 /// # Errors
 /// [`CliError`]: bad input or a refused set (2), no cell or no admittance answering (3).
 pub fn run(args: &GainsArgs) -> Result<(), CliError> {
-    let changes = GainChanges::parse(args)?;
+    let changes = GainChanges::parse(&args.gains)?;
     let timeout = parse_duration("--timeout", &args.timeout)?;
     if args.show && !changes.is_empty() {
         return Err(input(
@@ -356,19 +429,19 @@ mod tests {
     fn a_change_keeps_what_is_not_given() {
         let a = args(&["--stiffness-translation", "400, 400,400", "--cell", "x"]);
         assert_eq!(a.cell.cell, "x");
-        let c = GainChanges::parse(&a).unwrap();
+        let c = GainChanges::parse(&a.gains).unwrap();
         let r = c.request(&in_force());
         assert_eq!(r.law, AdmittanceGains::ACLOG);
         assert_eq!(r.inertia, [1.5; 6]);
         assert_eq!(r.stiffness, [10.0, 10.0, 10.0, 400.0, 400.0, 400.0]);
         // ACLogOnly's --stiffness on an ACLog cell: an ACLogOnly set (which the cell refuses)
-        let r = GainChanges::parse(&args(&["--stiffness", "1,2,3,4,5,6"]))
+        let r = GainChanges::parse(&args(&["--stiffness", "1,2,3,4,5,6"]).gains)
             .unwrap()
             .request(&in_force());
         assert_eq!(r.law, AdmittanceGains::ACLOG_ONLY);
         assert_eq!(r.stiffness, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
         let show = args(&["--show"]);
-        assert!(show.show && GainChanges::parse(&show).unwrap().is_empty());
+        assert!(show.show && GainChanges::parse(&show.gains).unwrap().is_empty());
     }
 
     #[test]
@@ -378,7 +451,7 @@ mod tests {
             (["--stiffness-rotation", "1,nan,3"], "--stiffness-rotation"),
             (["--inertia", "1,2,3,4,5,x"], "--inertia"),
         ] {
-            let e = GainChanges::parse(&args(&line)).unwrap_err();
+            let e = GainChanges::parse(&args(&line).gains).unwrap_err();
             assert!(
                 matches!(&e, CliError::Input(m) if m.starts_with(flag)),
                 "{e}"
