@@ -177,17 +177,29 @@ fn a_live_gain_change_is_acknowledged_without_a_jump_and_refusals_keep_the_runni
         .unwrap_or_else(|| panic!("the reference of cycle {} was not seen", ack.cycle));
     assert!(at >= 2 && at + 10 < keep.len(), "{at} of {}", keep.len());
     let p = |i: usize| pose(&keep[i].x).translation();
-    let before = (p(at - 1) - p(at - 2)).norm();
-    let jump = (p(at) - p(at - 1)).norm();
+    // per admittance cycle (this client may have lost a reference on a loaded machine: a step
+    // over several cycles is divided by their number)
+    let dk = keep
+        .windows(2)
+        .map(|w| w[1].header.sequence - w[0].header.sequence)
+        .min()
+        .unwrap();
+    let per_cycle = |i: usize| {
+        let cycles = (keep[i].header.sequence - keep[i - 1].header.sequence) / dk;
+        (p(i) - p(i - 1)).norm() / cycles.max(1) as f64
+    };
+    let before = per_cycle(at - 1);
+    let jump = per_cycle(at);
     eprintln!(
-        "x_c step before the change {before:.3e} m, into it {jump:.3e} m; E {:.4} -> {:.4} J",
+        "x_c step a cycle before the change {before:.3e} m, into it {jump:.3e} m; E {:.4} -> \
+         {:.4} J",
         ack.energy_before, ack.energy_after
     );
     assert!(jump < 1e-4, "x_c jumped {jump} m at the gain change");
     // and on: no faster than the damped spring's speed, dK x / B dt = 1.3e-4 m a cycle
-    for i in at..at + 10 {
-        let step = (p(i + 1) - p(i)).norm();
-        assert!(step < 2e-4, "x_c stepped {step} m after the change");
+    for i in at + 1..at + 10 {
+        let step = per_cycle(i);
+        assert!(step < 2e-4, "x_c stepped {step} m a cycle after the change");
     }
     // the stiffer spring pulls x_c in towards f / 400 = 2.5 cm and the cell runs on: the 0.25 J
     // the change stored (above the 0.1 J passivity threshold) was announced, not generated

@@ -225,6 +225,9 @@ pub struct SupervisorPlan {
     pub topic_deadline_s: f64,
     /// The servo's period (s): the robot state's and the wrench's sequences count servo cycles.
     pub servo_period_s: f64,
+    /// The largest stored-energy jump of an announced gain change taken off the passivity
+    /// account (J, `supervisor.gain_change_energy_j`).
+    pub gain_change_energy_j: f64,
 }
 
 /// The cell, resolved: what every process runs on.
@@ -464,6 +467,7 @@ impl Plan {
                 required,
                 topic_deadline_s: sup.topic_deadline_s,
                 servo_period_s: 1.0 / c.servo.rate_hz,
+                gain_change_energy_j: sup.gain_change_energy_j,
             },
             chain,
         })

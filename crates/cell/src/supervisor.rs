@@ -138,6 +138,8 @@ pub struct SupervisorCore {
     gain_jumps: Vec<(u64, u64, f64)>,
     /// The jumps the account has reached (of its epoch), J: taken off `generated`.
     ordered: f64,
+    /// The largest jump taken as ordered (J).
+    max_gain_jump: f64,
 }
 
 impl SupervisorCore {
@@ -159,7 +161,16 @@ impl SupervisorCore {
             energy_epoch: None,
             gain_jumps: Vec::with_capacity(GAIN_JUMPS),
             ordered: 0.0,
+            max_gain_jump: DEFAULT_GAIN_JUMP_J,
         }
+    }
+
+    /// Takes announced gain changes as ordered only up to a stored-energy jump of `joules`
+    /// (`supervisor.gain_change_energy_j`; [`DEFAULT_GAIN_JUMP_J`] otherwise).
+    #[must_use]
+    pub fn with_gain_change_energy(mut self, joules: f64) -> SupervisorCore {
+        self.max_gain_jump = joules;
+        self
     }
 
     /// Also checks `limits`.
@@ -311,9 +322,15 @@ impl SupervisorCore {
     /// every step's generation before and after the change is watched as ever. Read the gain
     /// changes before the energy account in a cycle (the admittance publishes a change before
     /// the account that carries it), so that no account is seen before its change. At most
-    /// [`GAIN_JUMPS`] wait; more are dropped (the oldest kept).
+    /// [`GAIN_JUMPS`] wait; more are dropped (the oldest kept). A jump larger than
+    /// [`SupervisorCore::with_gain_change_energy`]'s bound is not taken off: a deflected spring
+    /// made that much stiffer gives the extra energy back into whatever holds the arm, which is
+    /// what the monitor is for (it counts as generated, and trips it).
     pub fn gain_change(&mut self, epoch: u64, cycle: u64, jump: f64) {
-        if jump.is_finite() && self.gain_jumps.len() < GAIN_JUMPS {
+        if jump.is_finite()
+            && jump.abs() <= self.max_gain_jump
+            && self.gain_jumps.len() < GAIN_JUMPS
+        {
             self.gain_jumps.push((epoch, cycle, jump));
         }
     }
@@ -484,6 +501,9 @@ pub mod status;
 /// Gain changes that may wait for the energy account to reach them
 /// ([`SupervisorCore::gain_change`]).
 pub const GAIN_JUMPS: usize = 8;
+
+/// The largest stored-energy jump of an announced gain change taken as ordered by default (J).
+pub const DEFAULT_GAIN_JUMP_J: f64 = 1.0;
 
 pub use observe::{Observer, SequenceGaps, rotation_angle};
 pub use status::{SERVO_WORD_GRACE_S, ServoWatch, status_of, status_text};
@@ -823,8 +843,8 @@ mod tests {
             s.check_energy_at(t, -0.5, 1, k * 10);
             assert_eq!(s.verdict(t), Verdict::Run);
         }
-        // a stiffer spring while deflected: +2 J stored from cycle 500 on, announced first
-        s.gain_change(1, 500, 2.0);
+        // a stiffer spring while deflected: +0.5 J stored from cycle 500 on, announced first
+        s.gain_change(1, 500, 0.5);
         // an account of an earlier cycle does not carry it yet
         s.check_energy_at(0.5, -0.5, 1, 490);
         s.heartbeat(Process::Servo, 0.5);
@@ -832,22 +852,35 @@ mod tests {
         for k in 50..80u64 {
             let t = k as f64 * 0.01;
             s.heartbeat(Process::Servo, t);
-            s.check_energy_at(t, 1.5, 1, k * 10);
+            s.check_energy_at(t, 0.0, 1, k * 10);
             assert_eq!(s.verdict(t), Verdict::Run, "at {t} s");
         }
         // the same jump unannounced is a breach: the monitor still sees the account
         let mut u = running();
         u.check_energy_at(0.0, -0.5, 1, 0);
-        u.check_energy_at(0.01, 1.5, 1, 10);
+        u.check_energy_at(0.01, 0.0, 1, 10);
         assert!(matches!(u.verdict(0.01), Verdict::Stop(_)));
         // after the change the law's own generation is watched as ever: 0.15 J more trips it
-        s.check_energy_at(0.8, 1.65, 1, 800);
+        s.check_energy_at(0.8, 0.15, 1, 800);
         assert!(matches!(s.verdict(0.8), Verdict::Stop(_)));
+        // a jump above the bound (1 J by default) is not taken off: a tenfold stiffer spring at
+        // 5 cm stores 2.25 J more, and trips the monitor
+        let mut big = running();
+        big.check_energy_at(0.0, -0.5, 1, 0);
+        big.gain_change(1, 10, 2.25);
+        big.check_energy_at(0.01, 1.75, 1, 10);
+        assert!(matches!(big.verdict(0.01), Verdict::Stop(_)));
+        let mut allowed = running().with_gain_change_energy(3.0);
+        allowed.check_energy_at(0.0, -0.5, 1, 0);
+        allowed.gain_change(1, 10, 2.25);
+        allowed.check_energy_at(0.01, 1.75, 1, 10);
+        allowed.heartbeat(Process::Servo, 0.01);
+        assert_eq!(allowed.verdict(0.01), Verdict::Run);
         // a change of another account (a restarted admittance) is not taken off this one
         let mut r = running();
-        r.gain_change(7, 0, 2.0);
+        r.gain_change(7, 0, 0.5);
         r.check_energy_at(0.0, 0.0, 8, 0);
-        r.check_energy_at(0.01, 2.0, 8, 10);
+        r.check_energy_at(0.01, 0.5, 8, 10);
         assert!(matches!(r.verdict(0.01), Verdict::Stop(_)));
     }
 

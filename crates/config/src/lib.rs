@@ -359,6 +359,10 @@ pub struct SupervisorSection {
     /// How the cell reacts to each kind of breach.
     #[serde(default)]
     pub reactions: crate::supervisor::Reactions,
+    /// The largest change of the admittance's stored energy a gain change may make and still
+    /// be taken as ordered by the passivity monitor (J): a larger jump counts as generated.
+    #[serde(default = "default_gain_change_energy")]
+    pub gain_change_energy_j: f64,
     /// The range of every gain a running cell takes (`cellctl gains`, `[supervisor.gain_bounds]`):
     /// a set with an entry outside is refused, the running gains kept.
     #[serde(default)]
@@ -392,6 +396,9 @@ fn default_passivity_window() -> f64 {
 }
 fn default_passivity_threshold() -> f64 {
     0.1
+}
+fn default_gain_change_energy() -> f64 {
+    1.0
 }
 fn default_topic_deadline() -> f64 {
     0.1
@@ -455,6 +462,7 @@ impl Default for SupervisorSection {
             passivity_threshold_j: default_passivity_threshold(),
             topic_deadline_s: default_topic_deadline(),
             reactions: crate::supervisor::Reactions::default(),
+            gain_change_energy_j: default_gain_change_energy(),
             gain_bounds: control::admittance::GainBounds::default(),
         }
     }
@@ -847,6 +855,12 @@ impl CellConfig {
                 ),
             ));
         }
+        positive(
+            "supervisor",
+            "gain_change_energy_j",
+            sup.gain_change_energy_j,
+            "J",
+        )?;
         if let Some(key) = sup.gain_bounds.invalid_key() {
             return Err(fail(
                 "supervisor.gain_bounds",

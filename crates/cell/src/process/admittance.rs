@@ -433,7 +433,12 @@ fn run_admittance_loop(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessErro
                 }
             }
         });
-        // the gains in force once a second, for a late reader (a recorder)
+        // a late reader (`cellctl gains --show`, `status`, a recorder) gets the topic's last
+        // value when the publisher acts: every 25th cycle (50 ms at 500 Hz), and the gains
+        // said again once a second
+        if cycle % 50 == 0 {
+            let _ = in_force.update_connections();
+        }
         let now_ns = bus::monotonic_ns();
         if now_ns.saturating_sub(answers.last_ns) >= 1_000_000_000 {
             let e = core.law_energy();

@@ -27,7 +27,8 @@ pub fn run_supervisor(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError
     let n = plan.chain.dof();
     let mut core = SupervisorCore::new(&sp.required)
         .with_limits(sp.limits.clone())
-        .with_reactions(sp.reactions);
+        .with_reactions(sp.reactions)
+        .with_gain_change_energy(sp.gain_change_energy_j);
     let p = Process::Supervisor;
     let cell = Cell::open(&plan.name, p).on_bus(p)?;
     let mut beats = cell.subscriber::<Heartbeat>().on_bus(p)?;

@@ -65,6 +65,22 @@ pub fn run(args: &StatusArgs) -> Result<(), CliError> {
         }
         std::thread::sleep(Duration::from_millis(2));
     };
+    // the admittance's gains in force (the topic's last value), if it answers within 100 ms
+    let gains = {
+        let mut g = cell
+            .subscriber::<bus::AdmittanceGainsInForce>()
+            .map_err(port_error)?;
+        let until = Instant::now() + Duration::from_millis(100);
+        loop {
+            if let Some(m) = g.latest().map_err(port_error)? {
+                break Some(m);
+            }
+            if Instant::now() >= until {
+                break None;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    };
     let age_s = status.header.age_ns(bus::monotonic_ns()) as f64 * 1e-9;
     let alive = processes(status.alive);
     let state = cell_state(status.state);
@@ -76,6 +92,9 @@ pub fn run(args: &StatusArgs) -> Result<(), CliError> {
             m.insert("cause_text".into(), json!(cause_text(status.cause)));
             m.insert("alive_processes".into(), json!(alive));
             m.insert("age_s".into(), json!(age_s));
+            if let Some(g) = &gains {
+                m.insert("gains_in_force".into(), g.json());
+            }
         }
         emit(&v.to_string())?;
         return Ok(());
@@ -108,6 +127,16 @@ pub fn run(args: &StatusArgs) -> Result<(), CliError> {
             alive.join(", ")
         }
     ));
+    if let Some(g) = &gains {
+        let law = super::gains_cmd::law_of(g).map_or_else(
+            || format!("law number {}", g.law),
+            |l| l.kind().name().to_string(),
+        );
+        lines.push(format!(
+            "gains in force ({law}): inertia {:?} damping {:?} stiffness {:?}",
+            g.inertia, g.damping, g.stiffness
+        ));
+    }
     for l in lines {
         if !emit(&l)? {
             break;
