@@ -303,6 +303,9 @@ fn the_gain_bounds_are_checked_at_load_and_the_configured_law_within_them() {
         e.reason.contains("supervisor.gain_bounds.damping") && e.reason.contains("min < max"),
         "{e}"
     );
+    let e = refused(|t| t.replace("gain_change_energy_j = 1.0", "gain_change_energy_j = -1.0"));
+    assert!(e.reason.contains("supervisor.gain_change_energy_j"), "{e}");
+    assert_eq!(c.supervisor.gain_change_energy_j, 1.0);
     // the configured law itself outside them: named by its key and entry
     let e = refused(|t| {
         t.replace(

@@ -64,7 +64,7 @@ pub struct RecordedRun {
     /// Cycles whose wrench, goal or pose was not recorded (the previous one's was used).
     pub gaps: u64,
     /// The first cycle after a loss of the recorder (a message of it missing, or whole
-    /// admittance cycles missing before it: a step between cycles above the usual one); the
+    /// admittance cycles missing before it: a step between cycles of twice the usual one); the
     /// replay is exact (to rounding) before it, approximate after.
     pub first_gap: Option<u64>,
 }
@@ -217,7 +217,9 @@ pub fn recorded_run(path: &Path) -> Result<RecordedRun, CliError> {
         let x_d = r.and_then(|r| pose(r, "goal")).or(last.map(|l| l.x_d));
         let x = s.and_then(|s| pose(s, "pose")).or(last.map(|l| l.x));
         let wrench = w.and_then(|w| array::<6>(w, "compensated"));
-        let lost_before = prev_k.is_some_and(|p| k - p > usual);
+        // (in real time the servo cycles between two admittance cycles vary by one: a loss is
+        // a step of twice the usual one or more)
+        let lost_before = prev_k.is_some_and(|p| k - p >= 2 * usual);
         if r.is_none() || w.is_none() || s.is_none() || lost_before {
             gaps += 1;
             if first_gap.is_none() && !cycles.is_empty() {
