@@ -943,3 +943,28 @@ fn every_law_as_written_parses_round_trips_and_builds() {
     assert!(e.to_string().contains("stiffness"), "{e}");
     assert!(toml::from_str::<InnerLoop>("controller = \"pid\"\nkp = 1.0\n").is_err());
 }
+
+#[test]
+fn a_gain_set_that_makes_the_stored_energy_overflow_is_refused_and_changes_nothing() {
+    // 2 m from x_d (a free body far out), K_p = 1e308: U = K |p|^2 / 2 overflows
+    let law = AdmittanceLaw::default_aclog();
+    let mut set = AdmittanceController::new(&law).unwrap();
+    let x_cd = UnitDualQuat::from_axis_angle_translation(
+        &Unit::new_normalize(Vec3::new(0.0, 0.0, 1.0)),
+        0.0,
+        &Vec3::new(2.0, 0.0, 0.0),
+    );
+    set.reset(x_cd, Vec6::zeros());
+    let before = (set.state(), set.energy());
+    let huge = AdmittanceLaw::Aclog {
+        inertia: [1.5; 6],
+        damping: [200.0; 6],
+        stiffness_rotation: [20.0; 3],
+        stiffness_translation: [1e308; 3],
+    };
+    let e = set.with_gains(&huge).unwrap_err();
+    assert_eq!(e, AdmittanceGainError::NonFiniteEnergy);
+    assert_eq!(e.to_string(), "the new gains give a non-finite energy");
+    assert!(before.1.is_finite());
+    assert_eq!((set.state(), set.energy()), before);
+}
