@@ -513,3 +513,189 @@ pub fn replay_plot(r: &Replay, path: &Path, title: &str) -> Result<(), CliError>
     )?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::attach::decode::Decode;
+    use crate::attach::gains_cmd::in_force_of;
+    use std::collections::BTreeMap as Map;
+
+    /// An MCAP file of JSON messages per topic, as `cellctl record` writes them.
+    fn write_mcap(path: &Path, topics: &[(&str, Vec<Value>)]) {
+        let file = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+        let mut w = mcap::WriteOptions::new()
+            .compression(None)
+            .create(file)
+            .unwrap();
+        for (name, msgs) in topics {
+            let ch = w
+                .add_channel(0, &format!("/{name}"), "json", &Map::new())
+                .unwrap();
+            for (i, m) in msgs.iter().enumerate() {
+                let header = mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: i as u32,
+                    log_time: i as u64,
+                    publish_time: i as u64,
+                };
+                w.write_to_known_channel(&header, &serde_json::to_vec(m).unwrap())
+                    .unwrap();
+            }
+        }
+        w.finish().unwrap();
+    }
+
+    /// A cell's admittance, as its topics record it: the law stepped on a wrench that starts at
+    /// cycle 40, the arm at x_c (a perfect inner loop), a stiffer spring from cycle 120.
+    fn synthetic(drop_cycle: Option<u64>) -> Vec<(&'static str, Vec<Value>)> {
+        let law = AdmittanceLaw::Aclog {
+            inertia: [1.5; 6],
+            damping: [10.0, 10.0, 10.0, 150.0, 150.0, 150.0],
+            stiffness_rotation: [10.0; 3],
+            stiffness_translation: [200.0; 3],
+        };
+        let stiffer = AdmittanceLaw::Aclog {
+            inertia: [1.5; 6],
+            damping: [10.0, 10.0, 10.0, 150.0, 150.0, 150.0],
+            stiffness_rotation: [10.0; 3],
+            stiffness_translation: [400.0; 3],
+        };
+        let x_d = UnitDualQuat::from_axis_angle_translation(
+            &nalgebra::Unit::new_normalize(dq::Vec3::new(0.0, 1.0, 0.0)),
+            0.4,
+            &dq::Vec3::new(0.5, 0.1, 0.6),
+        );
+        let mut c = AdmittanceController::new(&law).unwrap();
+        c.reset_at_rest(UnitDualQuat::IDENTITY);
+        let mut x = x_d;
+        let (mut refs, mut wrenches, mut states) = (Vec::new(), Vec::new(), Vec::new());
+        let mut start = in_force_of(&law);
+        start.header = bus::Header::new(1, 0, true);
+        start.period_ns = 2_000_000;
+        let mut changed = in_force_of(&stiffer);
+        changed.header = bus::Header::new(2, 0, true);
+        changed.outcome = bus::AdmittanceGainsInForce::APPLIED;
+        changed.period_ns = 2_000_000;
+        changed.cycle = 120;
+        for i in 0..100u64 {
+            let k = 2 * i;
+            if k == 120 {
+                c = c.with_gains(&stiffer).unwrap();
+            }
+            let w = if k >= 40 {
+                [5.0, -2.0, 1.0, 0.1, 0.0, 0.0]
+            } else {
+                [0.0; 6]
+            };
+            let state = bus::RobotState {
+                header: bus::Header::new(k, k, true),
+                n: 7,
+                mode: bus::RobotState::TRACKING,
+                pose: x.to_array(),
+                ..bus::RobotState::default()
+            };
+            let r = c
+                .step(
+                    &AdmittanceInput {
+                        desired: PoseTrajectory::at_rest(x_d),
+                        wrench: PureDualQuat::from_vec6(&Vec6::from(w)),
+                        r_eff: x.rotation(),
+                    },
+                    0.002,
+                )
+                .unwrap();
+            let reference = bus::CompliantReference {
+                header: bus::Header::new(k, k, true),
+                x: r.x.to_array(),
+                goal: x_d.to_array(),
+                ..bus::CompliantReference::default()
+            };
+            let wrench = bus::WrenchState {
+                header: bus::Header::new(k, k, true),
+                compensated: w,
+                ..bus::WrenchState::default()
+            };
+            if drop_cycle != Some(k) {
+                refs.push(reference.json());
+                wrenches.push(wrench.json());
+            }
+            states.push(state.json());
+            // the arm follows x_c exactly (it is there at the next cycle)
+            x = r.x;
+        }
+        vec![
+            ("reference", refs),
+            ("wrench", wrenches),
+            ("state", states),
+            (
+                "admittance/gains_in_force",
+                vec![start.json(), changed.json()],
+            ),
+        ]
+    }
+
+    fn dir() -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("cellctl-replay-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_recording_replays_to_rounding_with_its_gain_change_and_reports_a_loss() {
+        let path = dir().join("synthetic.mcap");
+        write_mcap(&path, &synthetic(None));
+        let run = recorded_run(&path).unwrap();
+        assert_eq!((run.dt, run.cycles.len(), run.gaps), (0.002, 100, 0));
+        assert_eq!(run.changes.len(), 1);
+        assert_eq!(run.first_gap, None);
+        let r = replay(&run, None).unwrap();
+        assert!(
+            r.max_translation_difference < 1e-12,
+            "{}",
+            r.max_translation_difference
+        );
+        assert!(r.max_rotation_difference < 1e-12);
+        // it moved: the wrench bent x_c by millimetres
+        let moved = difference(&r.cycles[0].x_c, &r.cycles[99].x_c).0;
+        assert!(moved > 1e-3, "{moved}");
+        let v = replay_json(&run, &r, &path);
+        for key in ["law", "samples", "final", "rotation_travelled", "replay"] {
+            assert!(v.get(key).is_some(), "{key}");
+        }
+        assert_eq!(v["samples"].as_array().unwrap().len(), 100);
+        // other gains: the recording's change is not applied, and x_c differs
+        let soft = AdmittanceLaw::Aclog {
+            inertia: [1.5; 6],
+            damping: [10.0, 10.0, 10.0, 150.0, 150.0, 150.0],
+            stiffness_rotation: [10.0; 3],
+            stiffness_translation: [100.0; 3],
+        };
+        let other = replay(&run, Some(&soft)).unwrap();
+        assert!(!other.changes_applied && other.max_translation_difference > 1e-4);
+        // a cycle the recorder lost: exact before it, said where
+        let lossy = dir().join("lossy.mcap");
+        write_mcap(&lossy, &synthetic(Some(100)));
+        let run = recorded_run(&lossy).unwrap();
+        assert_eq!(run.first_gap, Some(102));
+        let r = replay(&run, None).unwrap();
+        assert!(r.max_translation_difference_before_gap < 1e-12);
+        assert_eq!(r.cycles_before_gap, 50);
+    }
+
+    #[test]
+    fn a_recording_without_the_replays_topics_is_refused_naming_them() {
+        let path = dir().join("no-gains.mcap");
+        let mut topics = synthetic(None);
+        topics.pop();
+        write_mcap(&path, &topics);
+        let e = recorded_run(&path).unwrap_err();
+        assert!(
+            matches!(&e, CliError::Input(m) if m.contains("no admittance/gains_in_force messages")),
+            "{e}"
+        );
+        let not = dir().join("not.mcap");
+        std::fs::write(&not, b"hello").unwrap();
+        assert!(matches!(recorded_run(&not), Err(CliError::Input(m)) if m.contains("not an MCAP")));
+    }
+}
