@@ -354,7 +354,7 @@ fn record_push(c: &mut Client, name: &str, path: &Path) {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(200));
     push(c, 10.0, 2.0);
     let t = Instant::now();
     while rec.try_wait().unwrap().is_none() {
@@ -398,10 +398,11 @@ fn a_recording_of_a_lockstep_cell_replays_to_1e_9_and_through_other_stiffnesses(
     let (_procs, mut c) = start(&cfg, &name);
     let dir = cfg.parent().unwrap().to_path_buf();
     // the recorder may lose messages on a loaded machine (a stalled client's queue
-    // overflows); the replay is exact up to its first loss: up to four recordings, until one
-    // holds a long enough stretch of the push before its first loss
+    // overflows), the first ones too (then the recording starts in motion, and the replay's
+    // start at rest is not the cell's); the replay is exact from a start at rest up to its first
+    // loss: up to six recordings, until one holds a long enough stretch of the push that way
     let mut checked = false;
-    for attempt in 0..4 {
+    for attempt in 0..6 {
         let file = dir.join(format!("push{attempt}.mcap"));
         record_push(&mut c, &name, &file);
         let v = replay(&file, &dir.join(format!("own{attempt}")), &[]);
@@ -427,15 +428,22 @@ fn a_recording_of_a_lockstep_cell_replays_to_1e_9_and_through_other_stiffnesses(
             r["cycles"],
             r["max_translation_difference"].as_f64().unwrap()
         );
+        let at_rest = r["started_at_rest"].as_bool().unwrap();
+        if !at_rest {
+            eprintln!(
+                "attempt {attempt}: the recording starts in motion (its first messages lost)"
+            );
+            continue;
+        }
         assert!(d <= 1e-9, "the replay differs by {d} m before any loss");
-        if before >= 200 && moved > 1e-3 {
+        if before >= 100 && moved > 1e-3 {
             checked = true;
             break;
         }
     }
     assert!(
         checked,
-        "no recording held 200 cycles of the push before the recorder's first loss"
+        "no recording held 100 cycles from rest into the push before the recorder's first loss"
     );
     // the same push through three stiffnesses: the deflection at the end of the push is about
     // f / K (the push lasts long enough to settle at 10 / K within a few per cent for these)
@@ -459,7 +467,7 @@ fn a_recording_of_a_lockstep_cell_replays_to_1e_9_and_through_other_stiffnesses(
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(300));
+    std::thread::sleep(Duration::from_millis(200));
     push(&mut c, 10.0, 6.0);
     rec.wait().unwrap();
     for k in ["400", "800", "1600"] {

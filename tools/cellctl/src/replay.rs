@@ -317,6 +317,10 @@ pub struct Replay {
     pub gain_changes: usize,
     /// Whether the recorded gain changes were applied.
     pub changes_applied: bool,
+    /// Whether the recording starts at rest, as the replay assumes: the first two recorded x_c
+    /// within 1e-12 (m, rad) of each other (a law at rest does not move x_c in a step; one
+    /// moving at `zeta` moves it by about `|zeta| dt`).
+    pub started_at_rest: bool,
     /// Cycles while the servo held.
     pub held_cycles: u64,
 }
@@ -351,6 +355,16 @@ pub fn replay(run: &RecordedRun, law: Option<&AdmittanceLaw>) -> Result<Replay, 
         recorded: c0.x_c,
         sample: c.sample(0.0),
     });
+    let started_at_rest = match (run.cycles.first(), run.cycles.get(1)) {
+        (Some(a), Some(b)) => match (a.x_c, b.x_c) {
+            (Some(x0), Some(x1)) => {
+                let (d, a) = difference(&x0, &x1);
+                d <= 1e-12 && a <= 1e-12
+            }
+            _ => false,
+        },
+        _ => false,
+    };
     let mut changes = run.changes.iter().peekable();
     let (mut max_d, mut max_a, mut travelled) = (0.0f64, 0.0f64, 0.0);
     let (mut max_before, mut before) = (0.0f64, 1usize);
@@ -412,6 +426,7 @@ pub fn replay(run: &RecordedRun, law: Option<&AdmittanceLaw>) -> Result<Replay, 
         cycles_before_gap: before,
         gain_changes: run.changes.len(),
         changes_applied: own,
+        started_at_rest,
         held_cycles,
     })
 }
@@ -456,6 +471,7 @@ pub fn replay_json(run: &RecordedRun, r: &Replay, file: &Path) -> Value {
             "recorded_gains": run.law,
             "gain_changes": r.gain_changes,
             "gain_changes_applied": r.changes_applied,
+            "started_at_rest": r.started_at_rest,
             "gaps": run.gaps,
             "first_gap_cycle": run.first_gap,
             "held_cycles": r.held_cycles,
@@ -650,6 +666,7 @@ mod tests {
         assert_eq!(run.changes.len(), 1);
         assert_eq!(run.first_gap, None);
         let r = replay(&run, None).unwrap();
+        assert!(r.started_at_rest);
         assert!(
             r.max_translation_difference < 1e-12,
             "{}",
