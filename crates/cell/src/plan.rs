@@ -199,6 +199,8 @@ pub struct AdmittancePlan {
     pub rt: rt::LoopConfig,
     /// What a goal may ask for (the supervisor's workspace and speeds).
     pub goal_limits: GoalLimits,
+    /// The range of a gain set taken while running (`[supervisor.gain_bounds]`).
+    pub gain_bounds: control::admittance::GainBounds,
     /// Servo cycles per admittance cycle (at least 1).
     pub servo_ratio: u64,
     /// What starts a cycle (`admittance.trigger`); with the sensor, `period_ns` is its samples
@@ -223,6 +225,9 @@ pub struct SupervisorPlan {
     pub topic_deadline_s: f64,
     /// The servo's period (s): the robot state's and the wrench's sequences count servo cycles.
     pub servo_period_s: f64,
+    /// The largest stored-energy jump of an announced gain change taken off the passivity
+    /// account (J, `supervisor.gain_change_energy_j`).
+    pub gain_change_energy_j: f64,
 }
 
 /// The cell, resolved: what every process runs on.
@@ -450,6 +455,7 @@ impl Plan {
                 law: c.admittance.law.clone(),
                 rt: c.admittance.rt.loop_config(c.admittance.rate_hz),
                 goal_limits: sup.goal_limits(),
+                gain_bounds: sup.gain_bounds,
                 servo_ratio: ratio,
                 trigger,
             },
@@ -461,6 +467,7 @@ impl Plan {
                 required,
                 topic_deadline_s: sup.topic_deadline_s,
                 servo_period_s: 1.0 / c.servo.rate_hz,
+                gain_change_energy_j: sup.gain_change_energy_j,
             },
             chain,
         })

@@ -3,13 +3,14 @@
 //! Offline: `cellctl model` (a robot description at a configuration), `cellctl admittance` (an
 //! admittance law on a scenario), `cellctl experiment`, `cellctl tool-identify`, `cellctl plot`
 //! (a recording). Attached to a running cell (`attach/`): `list`, `echo`, `hz`, `stats`,
-//! `status`, `goal`, `push`, `record`, `bridge`.
+//! `status`, `goal`, `push`, `gains`, `record`, `bridge`.
 
 mod admittance_cmd;
 mod attach;
 mod experiment_cmd;
 mod fs_source;
 mod model_cmd;
+mod replay;
 mod tool_identify_cmd;
 
 use std::process::ExitCode;
@@ -35,7 +36,7 @@ enum Command {
     /// Evaluate a robot description at a configuration and print one JSON object.
     Model(model_cmd::ModelArgs),
     /// Run one admittance law on a free-flying body (perfect inner loop) and print one JSON
-    /// object.
+    /// object; or replay a recording through it (`--replay`).
     Admittance(admittance_cmd::AdmittanceArgs),
     /// Reproduce the thesis's results table in simulation (E1-E11, or all): CSV, PNG plots and a
     /// summary per experiment.
@@ -68,6 +69,9 @@ enum Command {
     Resume(attach::operator_cmd::OperatorArgs),
     /// Attach to a running cell: clear a latched stop (it runs once no limit is crossed).
     Reset(attach::operator_cmd::OperatorArgs),
+    /// Attach to a running cell: show the admittance law's gains (TOML for `[admittance.law]`)
+    /// or change them while it runs (validated by the cell, acknowledged).
+    Gains(attach::gains_cmd::GainsArgs),
     /// Attach to a running cell: record topics into an MCAP file (Foxglove, Python's mcap).
     Record(attach::record_cmd::RecordArgs),
     /// Plot a recording of `cellctl record` (poses, wrench, joints against time) to PNG.
@@ -172,6 +176,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Reset(args) => {
             attach::operator_cmd::run(attach::operator_cmd::Operator::Reset, &args)
         }
+        Command::Gains(args) => attach::gains_cmd::run(&args),
         Command::Record(args) => attach::record_cmd::run(&args),
         Command::Plot(args) => attach::plot_cmd::run(&args),
         Command::Bridge(args) => attach::bridge_cmd::run(&args),
