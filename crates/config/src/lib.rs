@@ -9,7 +9,8 @@
 //! goal`: the supervisor's workspace box and speeds) without linking FRI, Net F/T or sd-notify.
 //! The daemon re-exports it as `cell::config` and resolves it into the plan its processes run
 //! on (`cell::plan`). What the configuration names of the supervisor's policy ([`supervisor`])
-//! and of the logs ([`logging`]) lives here with it.
+//! and of the logs ([`logging`]) lives here with it, and so do the checks of a command's message
+//! that every sender applies ([`commands`]).
 
 use std::net::SocketAddr;
 
@@ -18,6 +19,7 @@ use serde::Deserialize;
 use control::admittance::AdmittanceLaw;
 use control::motion::InnerLoop;
 
+pub mod commands;
 pub mod logging;
 pub mod supervisor;
 

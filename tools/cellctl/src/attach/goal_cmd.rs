@@ -6,9 +6,9 @@ use std::time::Duration;
 use bus::{CompliantReference, Goal};
 use cellconfig::{CellConfig, SupervisorSection};
 use clap::Args;
-use control::goal::{GoalLimits, GoalTrajectory};
+use control::goal::GoalLimits;
 use dq::{DualQuat, UnitDualQuat, UnitQuat, Vec3};
-use model::{DhConvention, Robot};
+use model::Robot;
 
 use super::{CellArg, attach, emit, input, parse_numbers, port_error};
 use crate::CliError;
@@ -62,44 +62,9 @@ pub struct GoalArgs {
     cell: CellArg,
 }
 
-/// A sphere the end-effector cannot leave: centre in the robot's reference frame and radius.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Reach {
-    /// Centre (m).
-    pub centre: Vec3,
-    /// Radius (m).
-    pub radius: f64,
-    /// Where it came from.
-    pub source: &'static str,
-}
-
-/// The reach sphere of a serial chain: the first joint's frame origin does not move with the
-/// joint (modified DH), or moves on a circle of radius `a_1` (standard DH); every further
-/// link adds at most `sqrt(a^2 + d^2)`, the tool its offset.
-#[must_use]
-pub fn chain_reach(params: &model::ChainParams) -> Reach {
-    let tool = params.tool.translation().norm();
-    let Some((first, rest)) = params.dh.split_first() else {
-        return Reach {
-            centre: params.base.translation(),
-            radius: tool,
-            source: "robot description",
-        };
-    };
-    let links: f64 = rest.iter().map(|r| r.a.hypot(r.d)).sum();
-    let (local, extra) = match params.convention {
-        DhConvention::Modified => {
-            let rx = UnitQuat::exp(&Vec3::new(first.alpha / 2.0, 0.0, 0.0));
-            (rx.rotate(&Vec3::new(first.a, 0.0, first.d)), 0.0)
-        }
-        DhConvention::Standard => (Vec3::new(0.0, 0.0, first.d), first.a.abs()),
-    };
-    Reach {
-        centre: params.base.transform_point(&local),
-        radius: extra + links + tool,
-        source: "robot description",
-    }
-}
+// the reach sphere and the goal's limits are checked on the message: the gateway checks a
+// remote goal the same way
+pub use cellconfig::commands::{Reach, chain_reach};
 
 fn resolve(config: &Path, path: &str) -> PathBuf {
     let p = PathBuf::from(path);
@@ -189,22 +154,7 @@ pub fn validate(
         }
         _ => return Err(input("give exactly one of --pose and --dq")),
     };
-    let p = x.translation();
-    let distance = (p - reach.centre).norm();
-    if distance > reach.radius {
-        return Err(input(format!(
-            "goal refused: the position ({:.3}, {:.3}, {:.3}) m is {distance:.3} m from ({:.3}, \
-             {:.3}, {:.3}), beyond the robot's reach of {:.3} m ({})",
-            p[0],
-            p[1],
-            p[2],
-            reach.centre[0],
-            reach.centre[1],
-            reach.centre[2],
-            reach.radius,
-            reach.source
-        )));
-    }
+    cellconfig::commands::check_reach(&x, reach).map_err(input)?;
     Ok(Goal {
         kind: Goal::KIND_TARGET,
         x: x.to_array(),
@@ -227,46 +177,7 @@ pub fn check_limits(
     limits: &GoalLimits,
     source: &str,
 ) -> Result<(), CliError> {
-    let to = UnitDualQuat::try_from_array(x).map_err(|e| {
-        input(format!(
-            "goal refused: its pose is not a unit dual quaternion ({e})"
-        ))
-    })?;
-    let p = to.translation();
-    for (axis, &(lo, hi)) in limits.workspace.iter().enumerate() {
-        if !(p[axis] >= lo && p[axis] <= hi) {
-            return Err(input(format!(
-                "goal refused: {} = {:.3} m is outside the workspace box [{lo}, {hi}] m ({source})",
-                ["x", "y", "z"][axis],
-                p[axis]
-            )));
-        }
-    }
-    let Some(from) = from else {
-        return Ok(());
-    };
-    let Ok(from) = UnitDualQuat::try_from_array(from) else {
-        // not a pose to start from: the admittance checks the move again
-        return Ok(());
-    };
-    let mut trajectory = GoalTrajectory::hold(from);
-    let needed = trajectory
-        .move_to_within(&to.dual_quat(), duration, limits)
-        .map_err(|e| input(format!("{e} ({source})")))?;
-    if needed > duration {
-        let distance = (to.translation() - from.translation()).norm();
-        let y = (from.inverse() * to).log();
-        let angle = 2.0 * y.primary.norm();
-        return Err(input(format!(
-            "goal refused: over {duration} s the move from the desired pose now ({distance:.3} m, \
-             {angle:.3} rad) would pass the end-effector's speed limits ({} m/s, {} rad/s; \
-             {source}); give --duration {:.1} or more",
-            limits.linear_speed,
-            limits.angular_speed,
-            (needed * 10.0).ceil() / 10.0
-        )));
-    }
-    Ok(())
+    cellconfig::commands::check_limits(x, from, duration, limits, source).map_err(input)
 }
 
 /// How long `cellctl goal` waits for the cell's reference (its desired pose now).

@@ -46,11 +46,7 @@ pub struct ToolArgs {
     cell: CellArg,
 }
 
-/// The largest tool mass accepted here (kg): far above what the Mini45 carries; the pipeline
-/// checks the sensor's own range again.
-pub const MAX_TOOL_MASS: f64 = 20.0;
-/// The farthest centre of mass accepted (m).
-pub const MAX_TOOL_COM: f64 = 0.5;
+use cellconfig::commands::MAX_TOOL_MASS;
 
 /// Which command, and who must be alive to take it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -100,10 +96,10 @@ fn send(
 ) -> Result<(), CliError> {
     let (cell, processes) = attach(&cell_arg.cell)?;
     if !processes.iter().any(|n| n.process == Some(receiver)) {
-        return Err(input(format!(
-            "{what} not sent: cell \"{}\" has no {} process alive to take it",
+        return Err(input(cellconfig::commands::receiver_missing(
+            what,
             cell.name(),
-            receiver.name()
+            receiver.name(),
         )));
     }
     let mut publisher = cell.publisher::<OperatorCommand>().map_err(port_error)?;
@@ -138,12 +134,7 @@ pub fn tool_values(mass: f64, com: &str) -> Result<[f64; 4], CliError> {
         )));
     }
     let c = parse_numbers("--com", com, 3)?;
-    if let Some(v) = c.iter().find(|v| v.abs() > MAX_TOOL_COM) {
-        return Err(input(format!(
-            "--com {com}: {v} m is farther than {MAX_TOOL_COM} m from the sensor"
-        )));
-    }
-    Ok([mass, c[0], c[1], c[2]])
+    cellconfig::commands::check_tool(mass, &c, com).map_err(input)
 }
 
 /// Runs `cellctl tool`.
@@ -161,10 +152,7 @@ pub fn run_tool(args: &ToolArgs) -> Result<(), CliError> {
         &args.cell,
         Process::Admittance,
         c,
-        &format!(
-            "tool change ({} kg at {}, {}, {} m)",
-            v[0], v[1], v[2], v[3]
-        ),
+        &cellconfig::commands::tool_change(&v),
     )
 }
 

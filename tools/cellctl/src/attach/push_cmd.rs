@@ -43,11 +43,7 @@ pub fn run(args: &PushArgs) -> Result<(), CliError> {
     let duration = parse_duration("--for", &args.for_)?;
     let (cell, processes) = attach(&args.cell.cell)?;
     if !processes.iter().any(|n| n.process == Some(Process::Sim)) {
-        return Err(input(format!(
-            "push refused: cell \"{}\" has no sim process alive (it runs on hardware, or its \
-             simulator stopped); a push is applied by the simulator only",
-            cell.name()
-        )));
+        return Err(input(cellconfig::commands::push_needs_sim(cell.name())));
     }
     let mut push = SimPush {
         wrench: [f[0], f[1], f[2], m[0], m[1], m[2]],
