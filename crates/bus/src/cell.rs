@@ -313,8 +313,9 @@ impl Cell {
         let service = self.service_name::<T>();
         let factory = self.open_pubsub::<T>(&service)?;
         let s = T::SETTINGS;
-        // a client's queue is deeper: it polls rarely (the cell's processes keep their own)
-        let buffer = if self.process == Process::Client {
+        // a client's queue is deeper: it polls rarely (the cell's processes keep their own); so
+        // is the gateway's, which polls as a client does
+        let buffer = if matches!(self.process, Process::Client | Process::Gateway) {
             s.buffer.max(CLIENT_BUFFER)
         } else {
             s.buffer

@@ -57,8 +57,8 @@ pub use messages::{
 };
 pub use topic::{
     CLIENT_BUFFER, CLIENT_POLL_MS, EVENT_LAYOUT_HASH, LAYOUT_KEY, MAX_NODES, MAX_SUBSCRIBERS,
-    PROTOCOL_VERSION, SERVICE_PREFIX, TOPICS, Topic, TopicInfo, TopicSettings, format_hash,
-    layout_hash, parse_hash,
+    NEVER_EXPORTED, PROTOCOL_VERSION, SERVICE_PREFIX, TOPICS, Topic, TopicInfo, TopicSettings,
+    format_hash, layout_hash, parse_hash,
 };
 
 /// The iceoryx2 crate this one is built on, for what it does not wrap.

@@ -793,16 +793,20 @@ pub enum Process {
     Sim = 3,
     /// A client tool (`cellctl`, tests).
     Client = 4,
+    /// The Zenoh gateway (`dqcell gateway`): the cell's view beyond the host. It attaches as a
+    /// subscriber, as a client does, and no one needs it to run the cell.
+    Gateway = 5,
 }
 
 impl Process {
     /// Every process, in `u32` order.
-    pub const ALL: [Process; 5] = [
+    pub const ALL: [Process; 6] = [
         Process::Servo,
         Process::Admittance,
         Process::Supervisor,
         Process::Sim,
         Process::Client,
+        Process::Gateway,
     ];
 
     /// Lower-case name, as used in node names (`<cell>/<name>`).
@@ -814,6 +818,7 @@ impl Process {
             Process::Supervisor => "supervisor",
             Process::Sim => "sim",
             Process::Client => "client",
+            Process::Gateway => "gateway",
         }
     }
 
@@ -826,6 +831,7 @@ impl Process {
             2 => Some(Process::Supervisor),
             3 => Some(Process::Sim),
             4 => Some(Process::Client),
+            5 => Some(Process::Gateway),
             _ => None,
         }
     }

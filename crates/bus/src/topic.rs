@@ -35,9 +35,9 @@ pub struct TopicSettings {
     pub max_subscribers: usize,
 }
 
-/// Samples a client tool's subscriber ([`crate::Process::Client`]) holds per publisher, on
-/// every topic whose own `buffer` is smaller: 64 ms of a 1 kHz topic, so a client polling
-/// every [`CLIENT_POLL_MS`] ms loses nothing at low load and wakes a few hundred times a second,
+/// Samples a client tool's subscriber ([`crate::Process::Client`], and the gateway's) holds per
+/// publisher, on every topic whose own `buffer` is smaller: 64 ms of a 1 kHz topic, so a client
+/// polling every [`CLIENT_POLL_MS`] ms loses nothing at low load and wakes a few hundred times a second,
 /// not thousands (each wake of a client is work for the machine the servo shares). The cell's
 /// own processes keep their topic's `buffer`.
 pub const CLIENT_BUFFER: usize = 64;
@@ -182,6 +182,17 @@ pub const TOPICS: [TopicInfo; 16] = [
     TopicInfo::of::<AdmittanceGains>(),
     TopicInfo::of::<SimFault>(),
     TopicInfo::of::<ServoStatus>(),
+];
+
+/// The topics that never leave the host: the robot link's raw traffic, the sensor's raw
+/// samples and the supervisor's word to the servo. The Zenoh gateway neither exports them nor
+/// accepts them (`remote::NEVER_EXPORTED` is this list), and the configuration refuses a rate
+/// for them (`[gateway.rates]`).
+pub const NEVER_EXPORTED: [&str; 4] = [
+    JointMeasurement::NAME,
+    JointCommand::NAME,
+    FtSample::NAME,
+    SupervisorCommand::NAME,
 ];
 
 macro_rules! topic {

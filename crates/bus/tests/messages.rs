@@ -318,7 +318,8 @@ fn processes_round_trip_through_u32_and_name() {
     }
     assert_eq!(Process::Servo as u32, 0);
     assert_eq!(Process::Client as u32, 4);
-    assert_eq!(Process::from_u32(5), None);
+    assert_eq!(Process::Gateway as u32, 5);
+    assert_eq!(Process::from_u32(6), None);
     assert_eq!(Process::from_name("robot"), None);
     let h = Heartbeat {
         process: Process::Sim as u32,

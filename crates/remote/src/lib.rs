@@ -35,12 +35,8 @@ pub const PREFIX: &str = "dqcell";
 /// The topics that never leave the host: the robot link's raw traffic, the sensor's raw
 /// samples and the supervisor's word to the servo. A gateway neither exports them nor accepts
 /// them, and its Zenoh access control denies their keys as well.
-pub const NEVER_EXPORTED: [&str; 4] = [
-    "robot/measurement",
-    "robot/command",
-    "ft/raw",
-    "supervisor/command",
-];
+/// (One list, [`bus::NEVER_EXPORTED`], so that the configuration refuses a rate for them too.)
+pub const NEVER_EXPORTED: [&str; 4] = bus::NEVER_EXPORTED;
 
 /// The topics a remote client may send on, through the gateway's [`command_key`] queryables.
 pub const COMMAND_TOPICS: [&str; 3] = ["goal", "operator", "sim/push"];
