@@ -12,10 +12,16 @@ use dq::UnitDualQuat;
 use crate::plan::Plan;
 use crate::shell::BusError;
 
-/// The roles, in the order they start; they stop in the reverse order of [`STOP_ORDER`].
-pub const START_ORDER: [&str; 4] = ["supervisor", "sim", "servo", "admittance"];
-/// The order they stop: the admittance first (the servo then holds), the supervisor last.
-pub const STOP_ORDER: [&str; 4] = ["admittance", "servo", "sim", "supervisor"];
+/// The roles, in the order they start; they stop in the order of [`STOP_ORDER`]. The
+/// simulator only for a simulated cell, the gateway only when `[gateway] enabled` (and only
+/// under `up`).
+pub const START_ORDER: [&str; 5] = ["supervisor", "sim", "servo", "admittance", "gateway"];
+/// The order they stop: the gateway first (nothing of the cell needs it), then the admittance
+/// (the servo then holds), the supervisor last.
+pub const STOP_ORDER: [&str; 5] = ["gateway", "admittance", "servo", "sim", "supervisor"];
+
+/// The role a cell runs without: when it ends, `up` says so and the cell goes on.
+pub const OPTIONAL: &str = "gateway";
 
 /// Why `up`, `demo` or `soak` (or a tool starting the cell) could not go on.
 #[derive(Debug)]
@@ -120,6 +126,17 @@ impl Children {
         simulated: bool,
         extra: &[String],
     ) -> Result<Children, LaunchError> {
+        Children::start_with(config_path, cell_name, simulated, false, extra)
+    }
+
+    /// [`Children::start`], and the gateway after the others when `gateway`.
+    pub fn start_with(
+        config_path: &str,
+        cell_name: &str,
+        simulated: bool,
+        gateway: bool,
+        extra: &[String],
+    ) -> Result<Children, LaunchError> {
         let exe = dqcell_executable()?;
         // what a killed earlier run left behind
         if let Ok(c) = Cell::remove_stale(cell_name)
@@ -135,7 +152,7 @@ impl Children {
             cell_name: cell_name.to_string(),
         };
         for role in START_ORDER {
-            if role == "sim" && !simulated {
+            if (role == "sim" && !simulated) || (role == "gateway" && !gateway) {
                 continue;
             }
             // each child in its own process group: a Ctrl-C at the terminal reaches the launcher
@@ -299,16 +316,36 @@ impl Watch {
 /// `dqcell up`: starts the cell, waits for it to run, prints a status line a second until
 /// `stop`, then stops it in order.
 pub fn up(plan: &Plan, extra: &[String], stop: &AtomicBool) -> Result<(), LaunchError> {
-    let mut children = Children::start(&plan.file, &plan.name, plan.simulated(), extra)?;
+    let mut children = Children::start_with(
+        &plan.file,
+        &plan.name,
+        plan.simulated(),
+        plan.gateway.enabled,
+        extra,
+    )?;
     let mut watch = Watch::open(&plan.name)?;
     let started = Instant::now();
     let mut last_print = Instant::now();
     let mut last_cycles = 0u64;
     let mut announced = false;
+    let mut optional_gone = false;
     while !stop.load(Ordering::Relaxed) {
         std::thread::sleep(Duration::from_millis(20));
         watch.poll();
-        let gone = children.exited();
+        let (optional, gone): (Vec<_>, Vec<_>) = children
+            .exited()
+            .into_iter()
+            .partition(|(role, _)| *role == OPTIONAL);
+        if let Some((role, status)) = optional.first()
+            && !optional_gone
+            && !stop.load(Ordering::Relaxed)
+        {
+            // the cell runs without its gateway: nothing leaves the host any more
+            tracing::error!(
+                "dqcell: the {role} process ended ({status}); the cell runs on without it"
+            );
+            optional_gone = true;
+        }
         if !gone.is_empty() && !stop.load(Ordering::Relaxed) {
             for (role, status) in &gone {
                 tracing::error!("dqcell: the {role} process ended ({status})");

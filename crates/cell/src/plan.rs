@@ -21,6 +21,9 @@ use crate::servo::InnerLoop;
 use crate::supervisor::{Limits, Process, Reactions};
 use crate::trigger::Trigger;
 
+/// The Zenoh gateway's plan (`[gateway]`): the `gateway` crate's, which runs on it.
+pub use gateway::GatewayPlan;
+
 /// What the command line changes in the configuration as written; applied before it is
 /// validated, so that the result is checked as a whole.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -248,6 +251,8 @@ pub struct Plan {
     pub admittance: AdmittancePlan,
     /// The supervisor.
     pub supervisor: SupervisorPlan,
+    /// The Zenoh gateway (off unless `[gateway] enabled`).
+    pub gateway: GatewayPlan,
 }
 
 fn period_ns(rate_hz: f64) -> u64 {
@@ -420,6 +425,13 @@ impl Plan {
         // the sensor's rate is the wrench pipeline's clock
         let sensor_hz = wrench_config.sample_rate_hz;
         let trigger = Trigger::resolve(c.admittance.trigger, sensor_hz, c.admittance.rate_hz);
+        let gateway = GatewayPlan::resolve(
+            file,
+            text,
+            c,
+            &c.cell.name,
+            cellconfig::commands::chain_reach(chain.params()),
+        )?;
         Ok(Plan {
             file: file.to_string(),
             name: c.cell.name.clone(),
@@ -462,6 +474,7 @@ impl Plan {
                 topic_deadline_s: sup.topic_deadline_s,
                 servo_period_s: 1.0 / c.servo.rate_hz,
             },
+            gateway,
             chain,
         })
     }

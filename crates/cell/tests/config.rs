@@ -288,3 +288,210 @@ fn cell_latency_refuses_bad_input_with_exit_2_before_starting_a_cell() {
         assert!(err.contains(says), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn the_gateway_is_off_by_default_on_loopback_with_the_state_at_100_hz() {
+    use cell::config::gateway::{GatewaySection, RosDistro};
+    let (path, text) = shipped();
+    let c = CellConfig::parse(&path, &text).unwrap();
+    let g = &c.gateway;
+    assert!(!g.enabled && !g.allow_commands && !g.ros.enabled);
+    assert_eq!(g.ros.distro, RosDistro::Jazzy);
+    assert_eq!(g.listen_or_default(), vec!["tcp/127.0.0.1:7447"]);
+    assert_eq!(g.rate_of("state"), Some(100.0));
+    assert_eq!(g.rate_of("servo/status"), None, "the full rate");
+    // without the table at all: the same defaults
+    let bare = CellConfig::parse(&path, &text[..text.find("\n[gateway]").unwrap()]).unwrap();
+    assert_eq!(bare.gateway, GatewaySection::default());
+    assert_eq!(bare.gateway.rate_of("state"), Some(100.0));
+    // the plan: every exported topic with its rate, the never-exported ones absent
+    let p = cell::plan::Plan::from_text(&path, &text, &cell::plan::Overrides::default()).unwrap();
+    assert!(!p.gateway.enabled);
+    assert_eq!(p.gateway.rate_of("state"), Some(100.0));
+    for t in bus::TOPICS {
+        assert_eq!(
+            p.gateway.rates.iter().any(|(n, _)| *n == t.name),
+            !bus::NEVER_EXPORTED.contains(&t.name),
+            "{}",
+            t.name
+        );
+    }
+    assert_eq!(p.gateway.goal.source, format!("[supervisor] of {path}"));
+    // rates as numbers, 0 and "full"
+    let c = CellConfig::parse(
+        &path,
+        &text.replace(
+            "state = 100\n",
+            "state = 250.0\n\"servo/status\" = 0\nwrench = \"full\"\nreference = 50\n",
+        ),
+    )
+    .unwrap();
+    assert_eq!(c.gateway.rate_of("state"), Some(250.0));
+    assert_eq!(c.gateway.rate_of("servo/status"), None);
+    assert_eq!(c.gateway.rate_of("wrench"), None);
+    assert_eq!(c.gateway.rate_of("reference"), Some(50.0));
+}
+
+#[test]
+fn a_bad_gateway_key_is_refused_at_its_line() {
+    let (_, text) = shipped();
+    // an unknown key
+    let e = refused(|t| t.replace("allow_commands = false", "allow_comands = false"));
+    assert_eq!(e.line, line_of(&text, "allow_commands = false"), "{e}");
+    assert!(e.reason.contains("allow_comands"), "{e}");
+    // a rate for a topic that never leaves the host, for no topic, out of range, a word
+    let e = refused(|t| t.replace("state = 100\n", "\"robot/command\" = 10\n"));
+    assert!(
+        e.reason.contains("gateway.rates.\"robot/command\"")
+            && e.reason.contains("never leaves the host"),
+        "{e}"
+    );
+    assert_eq!(e.line, line_of(&text, "state = 100"), "{e}");
+    let e = refused(|t| t.replace("state = 100\n", "\"ft/raw\" = \"full\"\n"));
+    assert!(e.reason.contains("never leaves the host"), "{e}");
+    let e = refused(|t| t.replace("state = 100\n", "stat = 100\n"));
+    assert!(
+        e.reason.contains("gateway.rates.stat") && e.reason.contains("no topic"),
+        "{e}"
+    );
+    let e = refused(|t| t.replace("state = 100\n", "state = -1\n"));
+    assert!(e.reason.contains("[0, 10000]"), "{e}");
+    let e = refused(|t| t.replace("state = 100\n", "state = \"fast\"\n"));
+    assert!(
+        e.reason.contains("\"fast\"") && e.reason.contains("full"),
+        "{e}"
+    );
+    // listening on every interface without naming one, a protocol that is not tcp or tls
+    let e = refused(|t| {
+        t.replace(
+            "# listen = [\"tcp/127.0.0.1:7447\"]",
+            "listen = [\"tcp/0.0.0.0:7447\"]",
+        )
+    });
+    assert!(
+        e.reason.contains("gateway.listen") && e.reason.contains("every interface"),
+        "{e}"
+    );
+    assert_eq!(e.line, line_of(&text, "# listen = "), "{e}");
+    let e = refused(|t| t.replace("connect = []", "connect = [\"udp/10.0.0.1:7447\"]"));
+    assert!(
+        e.reason.contains("gateway.connect") && e.reason.contains("udp"),
+        "{e}"
+    );
+    // an endpoint off the interface
+    let e = refused(|t| {
+        t.replace("# interface = \"10.10.0.5\"", "interface = \"10.10.0.5\"")
+            .replace(
+                "# listen = [\"tcp/127.0.0.1:7447\"]",
+                "listen = [\"tcp/10.10.0.6:7447\"]",
+            )
+    });
+    assert!(e.reason.contains("not on gateway.interface"), "{e}");
+    // the ROS view's distribution and domain
+    let e = refused(|t| t.replace("distro = \"jazzy\"", "distro = \"iron\""));
+    assert!(
+        e.reason.contains("iron") && e.reason.contains("jazzy") && e.reason.contains("humble"),
+        "{e}"
+    );
+    assert_eq!(e.line, line_of(&text, "distro = \"jazzy\""), "{e}");
+    let e = refused(|t| t.replace("domain_id = 0", "domain_id = 300"));
+    assert!(e.reason.contains("gateway.ros.domain_id"), "{e}");
+    // a tls/ endpoint of a running gateway needs its certificates, and they must exist
+    let tls = |t: &str| {
+        t.replace(
+            "enabled = false\n# The one network",
+            "enabled = true\n# The one network",
+        )
+        .replace(
+            "# listen = [\"tcp/127.0.0.1:7447\"]",
+            "listen = [\"tls/127.0.0.1:7447\"]",
+        )
+    };
+    let e = refused(|t| tls(t));
+    assert!(e.reason.contains("[gateway.tls]"), "{e}");
+    let e = refused(|t| {
+        tls(t)
+            .replace("# [gateway.tls]", "[gateway.tls]")
+            .replace("# root_ca", "root_ca")
+            .replace("# certificate", "certificate")
+            .replace("# private_key", "private_key")
+    });
+    assert!(
+        e.reason.contains("gateway.tls.root_ca") && e.reason.contains("no such file"),
+        "{e}"
+    );
+    // the Zenoh file of a running gateway must exist
+    let e = refused(|t| {
+        t.replace(
+            "enabled = false\n# The one network",
+            "enabled = true\n# The one network",
+        )
+        .replace("# zenoh_config = ", "zenoh_config = ")
+    });
+    assert!(e.reason.contains("gateway.zenoh_config"), "{e}");
+}
+
+#[test]
+fn the_gateway_never_uses_the_robots_or_the_sensors_network() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/cell-lwr4plus.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    assert!(!CellConfig::load(path).unwrap().gateway.enabled);
+    for (address, key) in [
+        ("192.168.0.100", "fri.local"),
+        ("192.168.1.100", "netft.local"),
+    ] {
+        let e = CellConfig::parse(
+            path,
+            &text.replace(
+                "# interface = \"10.10.0.5\"",
+                &format!("interface = \"{address}\""),
+            ),
+        )
+        .unwrap_err();
+        assert!(
+            e.reason.contains("gateway.interface") && e.reason.contains(key),
+            "{e}"
+        );
+        assert_eq!(e.line, line_of(&text, "# interface"), "{e}");
+        let e = CellConfig::parse(
+            path,
+            &text.replace(
+                "# listen = [\"tls/10.10.0.5:7447\"]",
+                &format!("listen = [\"tcp/{address}:7447\"]"),
+            ),
+        )
+        .unwrap_err();
+        assert!(
+            e.reason.contains("gateway.listen") && e.reason.contains(key),
+            "{e}"
+        );
+    }
+    // an address of its own: listened on, connections bound to it
+    let text = text
+        .replace("# interface = \"10.10.0.5\"", "interface = \"10.10.0.5\"")
+        .replace("connect = []", "connect = [\"tcp/10.10.0.1:7447\"]");
+    let p = cell::plan::Plan::from_text(path, &text, &cell::plan::Overrides::default()).unwrap();
+    assert_eq!(p.gateway.listen, vec!["tcp/10.10.0.5:7447"]);
+    assert_eq!(
+        p.gateway.connect,
+        vec!["tcp/10.10.0.1:7447#bind=10.10.0.5:0"]
+    );
+    assert_eq!(
+        p.gateway
+            .guarded
+            .iter()
+            .map(|(k, _)| *k)
+            .collect::<Vec<_>>(),
+        vec!["fri.local", "netft.local"]
+    );
+    // an interface's name: every endpoint bound to it, on every address of it
+    let text = text.replace("interface = \"10.10.0.5\"", "interface = \"eth7\"");
+    let p = cell::plan::Plan::from_text(path, &text, &cell::plan::Overrides::default()).unwrap();
+    assert_eq!(p.gateway.listen, vec!["tcp/0.0.0.0:7447#iface=eth7"]);
+    assert_eq!(p.gateway.connect, vec!["tcp/10.10.0.1:7447#iface=eth7"]);
+    let e = p.gateway.check_interface().unwrap_err();
+    assert!(e.contains("eth7") && e.contains("no such interface"), "{e}");
+}

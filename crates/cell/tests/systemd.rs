@@ -34,7 +34,7 @@ fn the_units_pass_systemd_analyze_verify() {
         std::fs::write(&to, text).unwrap();
         units.push(to);
     }
-    assert_eq!(units.len(), 5, "four services and the target");
+    assert_eq!(units.len(), 6, "five services and the target");
     let out = Command::new("systemd-analyze")
         .arg("verify")
         .args(&units)

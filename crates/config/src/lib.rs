@@ -12,7 +12,7 @@
 //! and of the logs ([`logging`]) lives here with it, and so do the checks of a command's message
 //! that every sender applies ([`commands`]).
 
-use std::net::SocketAddr;
+use std::net::{IpAddr, SocketAddr};
 
 use serde::Deserialize;
 
@@ -20,6 +20,7 @@ use control::admittance::AdmittanceLaw;
 use control::motion::InnerLoop;
 
 pub mod commands;
+pub mod gateway;
 pub mod logging;
 pub mod supervisor;
 
@@ -508,6 +509,9 @@ pub struct CellConfig {
     /// `[netft]` (needed when `cell.sensor = "netft"`).
     #[serde(default)]
     pub netft: Option<NetFtSection>,
+    /// `[gateway]`: the Zenoh gateway (off by default).
+    #[serde(default)]
+    pub gateway: gateway::GatewaySection,
 }
 
 /// Why a configuration was refused: the file, the line (1-based, 0 when unknown) and the
@@ -881,6 +885,175 @@ impl CellConfig {
             rt.loop_config(hz)
                 .validate()
                 .map_err(|e| fail(table, "priority", e.to_string()))?;
+        }
+        self.check_gateway(file, text)
+    }
+
+    /// `[gateway]`: its interface and endpoints never the robot's or the sensor's, its rates
+    /// for exported topics only; its files exist when it runs (`enabled`).
+    fn check_gateway(&self, file: &str, text: &str) -> Result<(), ConfigError> {
+        use gateway::{Endpoint, Interface, MAX_DOMAIN_ID, MAX_RATE_HZ, Rate};
+        let g = &self.gateway;
+        let fail = |key: &str, reason: String| ConfigError::at(file, text, "gateway", key, reason);
+        let interface = g.interface().map_err(|r| fail("interface", r))?;
+        // the robot's and the sensor's own addresses; loopback never leaves the host (a
+        // simulated cell's links are on it), so it is no network to keep the gateway off
+        let mut links: Vec<(&str, IpAddr)> = Vec::new();
+        if let Some(Ok(a)) = self.fri.as_ref().map(|f| parse_addr(&f.local, true)) {
+            links.push(("fri.local", a.ip()));
+        }
+        if let Some(Ok(a)) = self.netft.as_ref().map(|n| parse_addr(&n.local, true)) {
+            links.push(("netft.local", a.ip()));
+        }
+        let taken = |a: IpAddr| {
+            links
+                .iter()
+                .find(|(_, l)| !a.is_loopback() && *l == a)
+                .map(|(k, _)| *k)
+        };
+        let robot_network = |what: String, key: &str| {
+            format!(
+                "{what} is {key}'s address: the gateway never uses the robot's or the sensor's \
+                 network; give it an interface of its own"
+            )
+        };
+        if let Some(Interface::Address(a)) = &interface
+            && let Some(k) = taken(*a)
+        {
+            return Err(fail("interface", robot_network(a.to_string(), k)));
+        }
+        let listen = g.listen_or_default();
+        for e in &listen {
+            let ep = Endpoint::parse(e).map_err(|r| fail("listen", r))?;
+            let Some(a) = ep.address() else {
+                return Err(fail(
+                    "listen",
+                    format!("\"{e}\": listen on an address, not on a host name"),
+                ));
+            };
+            match &interface {
+                Some(Interface::Address(i)) if a != *i => {
+                    return Err(fail(
+                        "listen",
+                        format!(
+                            "\"{e}\" is not on gateway.interface {i}: the gateway listens only there"
+                        ),
+                    ));
+                }
+                None if a.is_unspecified() => {
+                    return Err(fail(
+                        "listen",
+                        format!(
+                            "\"{e}\" listens on every interface: name one address, or the \
+                             interface in gateway.interface"
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+            if let Some(k) = taken(a) {
+                return Err(fail("listen", robot_network(format!("\"{e}\""), k)));
+            }
+        }
+        for e in &g.connect {
+            let ep = Endpoint::parse(e).map_err(|r| fail("connect", r))?;
+            if ep.port == 0 || ep.address().is_some_and(|a| a.is_unspecified()) {
+                return Err(fail(
+                    "connect",
+                    format!("\"{e}\": name the peer's address (or host) and port"),
+                ));
+            }
+        }
+        for (name, rate) in &g.rates {
+            let key = gateway::rate_key(name);
+            let fail = |reason: String| {
+                let mut e = ConfigError::at(file, text, "gateway.rates", &key, reason);
+                if e.line == 0 {
+                    e.line = line_of(text, "gateway", "rates");
+                }
+                e
+            };
+            if !bus::TOPICS.iter().any(|t| t.name == name) {
+                let names: Vec<&str> = bus::TOPICS
+                    .iter()
+                    .map(|t| t.name)
+                    .filter(|n| !bus::NEVER_EXPORTED.contains(n))
+                    .collect();
+                return Err(fail(format!(
+                    "no topic \"{name}\"; the exported topics are {}",
+                    names.join(", ")
+                )));
+            }
+            if bus::NEVER_EXPORTED.contains(&name.as_str()) {
+                return Err(fail(format!(
+                    "\"{name}\" never leaves the host ({}: the robot link's and the sensor's \
+                     raw traffic and the supervisor's word to the servo), so it has no rate",
+                    bus::NEVER_EXPORTED.join(", ")
+                )));
+            }
+            match rate {
+                Rate::Hz(v) if v.is_finite() && (0.0..=MAX_RATE_HZ).contains(v) => {}
+                Rate::Hz(v) => {
+                    return Err(fail(format!(
+                        "{v} must be in [0, {MAX_RATE_HZ}] Hz (0 or \"full\": every message)"
+                    )));
+                }
+                Rate::Word(w) if w == "full" => {}
+                Rate::Word(w) => {
+                    return Err(fail(format!(
+                        "\"{w}\": give a rate in Hz, or \"full\" (every message)"
+                    )));
+                }
+            }
+        }
+        if g.ros.domain_id > MAX_DOMAIN_ID {
+            return Err(ConfigError::at(
+                file,
+                text,
+                "gateway.ros",
+                "domain_id",
+                format!("{} must be in [0, {MAX_DOMAIN_ID}]", g.ros.domain_id),
+            ));
+        }
+        // the files, when the gateway runs
+        if g.enabled {
+            if g.uses_tls() {
+                let key = if listen.iter().any(|e| e.starts_with("tls/")) {
+                    "listen"
+                } else {
+                    "connect"
+                };
+                let Some(tls) = &g.tls else {
+                    return Err(fail(
+                        key,
+                        "a tls/ endpoint needs a [gateway.tls] table (root_ca, certificate, \
+                         private_key)"
+                            .into(),
+                    ));
+                };
+                for (k, path) in [
+                    ("root_ca", &tls.root_ca),
+                    ("certificate", &tls.certificate),
+                    ("private_key", &tls.private_key),
+                ] {
+                    let resolved = CellConfig::resolve(file, path);
+                    if !std::path::Path::new(&resolved).is_file() {
+                        return Err(ConfigError::at(
+                            file,
+                            text,
+                            "gateway.tls",
+                            k,
+                            format!("{resolved}: no such file"),
+                        ));
+                    }
+                }
+            }
+            if let Some(z) = &g.zenoh_config {
+                let resolved = CellConfig::resolve(file, z);
+                if !std::path::Path::new(&resolved).is_file() {
+                    return Err(fail("zenoh_config", format!("{resolved}: no such file")));
+                }
+            }
         }
         Ok(())
     }

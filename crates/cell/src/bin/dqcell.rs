@@ -2,8 +2,9 @@
 //! plus `up` (the whole cell as child processes) and `demo` (the cell against the simulator
 //! through a scripted interaction).
 //!
-//! Exit status: 0 done, 1 a runtime failure (a process ended, shared memory unavailable), 2 bad
-//! input (arguments, configuration).
+//! Exit status: 0 done, 1 a runtime failure (a process ended, shared memory unavailable; and
+//! `gateway --check-enabled` of a cell whose gateway is off), 2 bad input (arguments,
+//! configuration).
 
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -54,6 +55,19 @@ enum Role {
     Supervisor(Common),
     /// The simulated LWR4+ and its wrist F/T sensor.
     Sim(Common),
+    /// The Zenoh gateway: the cell's view for other machines (`[gateway]`; docs/operations.md,
+    /// The gateway). Needs `[gateway] enabled = true`.
+    ///
+    /// Example: dqcell gateway --config /etc/dqcell/cell.toml
+    Gateway {
+        #[command(flatten)]
+        common: Common,
+        /// Only say whether `[gateway] enabled` is true (exit 0) or false (exit 1) and stop
+        /// (systemd's ExecCondition: a cell without a gateway skips its unit); a refused
+        /// configuration exits 2.
+        #[arg(long)]
+        check_enabled: bool,
+    },
     /// The whole cell as child processes; a status line a second; Ctrl-C stops it in order.
     ///
     /// Example: dqcell up --sim --config config/cell.toml
@@ -89,6 +103,8 @@ enum Role {
 enum Failure {
     Input(String),
     Runtime(String),
+    /// `dqcell gateway --check-enabled` of a configuration whose gateway is off.
+    Disabled,
 }
 
 /// The plan of the configuration, the command line's overrides applied before it is
@@ -220,6 +236,39 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let stop = stop_flag()?;
             cell::process::run_sim(&config, sim, &stop).map_err(runtime)
         }
+        Role::Gateway {
+            common,
+            check_enabled,
+        } => {
+            let config = load(&common)?;
+            if check_enabled {
+                println!(
+                    "gateway: [gateway] enabled = {} in {}",
+                    config.gateway.enabled, common.config
+                );
+                return if config.gateway.enabled {
+                    Ok(())
+                } else {
+                    Err(Failure::Disabled)
+                };
+            }
+            if !config.gateway.enabled {
+                return Err(Failure::Input(format!(
+                    "gateway: {} has [gateway] enabled = false: set it to true to run the gateway",
+                    common.config
+                )));
+            }
+            cell::logging::init(common.log.as_deref(), config.log.as_deref())
+                .map_err(|e| Failure::Input(e.to_string()))?;
+            let stop = stop_flag()?;
+            cell::process::run_gateway(&config, &stop).map_err(|e| match e {
+                // the interface named is not usable here: the configuration's fault
+                cell::process::ProcessError::Gateway(gateway::GatewayError::Interface(m)) => {
+                    Failure::Input(m)
+                }
+                e => runtime(e),
+            })
+        }
         Role::Up(c) => {
             let config = start(&c)?;
             let stop = stop_flag()?;
@@ -346,5 +395,6 @@ fn main() -> ExitCode {
             cell::logging::report_failure(&m);
             ExitCode::from(1)
         }
+        Err(Failure::Disabled) => ExitCode::from(1),
     }
 }

@@ -27,6 +27,8 @@ pub enum ProcessError {
     Sim(crate::sim_robot::SimRobotError),
     /// The simulator's side of the robot link failed in a cycle.
     Mirror(crate::link::mirror::MirrorError),
+    /// The gateway could not start: its interface, Zenoh, or its ports on the bus.
+    Gateway(gateway::GatewayError),
 }
 
 /// A core's refusal of its parameters.
@@ -59,6 +61,7 @@ impl core::fmt::Display for ProcessError {
             ProcessError::Core { process, source } => write!(f, "{}: {source}", process.name()),
             ProcessError::Sim(e) => write!(f, "sim: {e}"),
             ProcessError::Mirror(e) => write!(f, "{e}"),
+            ProcessError::Gateway(e) => write!(f, "{e}"),
         }
     }
 }

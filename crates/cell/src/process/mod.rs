@@ -5,7 +5,9 @@
 //! - [`run_admittance`] (`admittance.rs`): the wrench pipeline and the admittance law, with the
 //!   Net F/T driver's thread when the sensor is one;
 //! - [`run_supervisor`] (`supervisor.rs`): the safety policy over every topic;
-//! - [`run_sim`] (`sim.rs`): the simulated robot behind the mirror side of the link.
+//! - [`run_sim`] (`sim.rs`): the simulated robot behind the mirror side of the link;
+//! - [`run_gateway`] (`gateway.rs`): the cell's view on Zenoh (the `gateway` crate), a
+//!   subscriber of the bus that no other process needs.
 //!
 //! They share one shell ([`crate::shell`]: heartbeat, systemd notify and watchdog, real-time
 //! set-up) and take the resolved [`crate::plan::Plan`]. Who paces is the link's business:
@@ -29,12 +31,14 @@
 
 mod admittance;
 mod error;
+mod gateway;
 mod servo;
 mod sim;
 mod supervisor;
 
 pub use admittance::run_admittance;
 pub use error::{CoreError, ProcessError};
+pub use gateway::run_gateway;
 pub use servo::run_servo;
 pub use sim::{RESUME_WAIT, run_sim};
 pub use supervisor::run_supervisor;

@@ -1,0 +1,220 @@
+//! The cell's Zenoh gateway (`dqcell gateway`, issue 17): the only process of the cell that
+//! talks to the network. It attaches to the bus as a subscriber (as the recorder does, so it can
+//! never slow a writer) and puts the cell's non-real-time view on Zenoh, as `crates/remote`
+//! defines it; the real-time loops never leave the host.
+//!
+//! The testable core, without the process's shell (`cell::process::run_gateway` adds the
+//! heartbeat, systemd's notify and the logs):
+//!
+//! - [`GatewayPlan`]: what the gateway runs on, resolved once from `[gateway]`
+//!   (`cell::plan` resolves it with the others);
+//! - [`policy`]: which topics go out ([`policy::exported`], never [`remote::NEVER_EXPORTED`])
+//!   and each one's [`policy::RateLimiter`];
+//! - [`acl`]: the Zenoh configuration the gateway runs with, its access control generated from
+//!   the never-exported list;
+//! - [`commands`]: what a remote command must pass (the same checks and texts as a local
+//!   `cellctl`'s, `cellconfig::commands`);
+//! - [`info`]: the `@info` description;
+//! - [`Gateway`]: the loop, one [`Gateway::cycle`] per poll.
+
+pub mod acl;
+pub mod commands;
+pub mod info;
+pub mod policy;
+mod run;
+
+use std::net::IpAddr;
+
+use cellconfig::commands::Reach;
+use cellconfig::gateway::{Endpoint, Interface, RosDistro};
+use cellconfig::{CellConfig, ConfigError};
+use control::goal::GoalLimits;
+
+pub use run::{Gateway, GatewayError};
+
+/// The ROS 2 view's settings (`[gateway.ros]`, when on).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RosPlan {
+    /// The distribution of the ROS 2 machines.
+    pub distro: RosDistro,
+    /// Their `ROS_DOMAIN_ID`.
+    pub domain_id: u32,
+}
+
+/// The TLS files (`[gateway.tls]`), their paths resolved.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TlsPlan {
+    /// The certificate authority's certificate.
+    pub root_ca: String,
+    /// The gateway's certificate.
+    pub certificate: String,
+    /// The gateway's private key.
+    pub private_key: String,
+}
+
+/// What a remote goal is checked against: the same as `cellctl goal` on the host.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GoalChecks {
+    /// The robot's reach sphere.
+    pub reach: Reach,
+    /// The supervisor's workspace box and end-effector speeds.
+    pub limits: GoalLimits,
+    /// Where they came from, as `cellctl goal` names them (`[supervisor] of FILE`).
+    pub source: String,
+}
+
+/// The gateway, resolved (`[gateway]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GatewayPlan {
+    /// Whether it runs (`dqcell up`, the systemd unit).
+    pub enabled: bool,
+    /// The configuration file.
+    pub file: String,
+    /// The cell's name.
+    pub cell: String,
+    /// The Zenoh endpoints it listens on, with the interface's binding.
+    pub listen: Vec<String>,
+    /// The Zenoh endpoints it connects to, with the interface's binding.
+    pub connect: Vec<String>,
+    /// The interface it may use.
+    pub interface: Option<Interface>,
+    /// The addresses it must keep off (`fri.local`, `netft.local`, when not loopback): a
+    /// named interface that carries one is refused when the gateway starts.
+    pub guarded: Vec<(&'static str, IpAddr)>,
+    /// Every exported topic with its rate limit (Hz; `None`: full), in [`bus::TOPICS`] order.
+    pub rates: Vec<(&'static str, Option<f64>)>,
+    /// Commands beyond a hold are taken.
+    pub allow_commands: bool,
+    /// The ROS 2 view, when on.
+    pub ros: Option<RosPlan>,
+    /// The TLS files, when `[gateway.tls]` is given.
+    pub tls: Option<TlsPlan>,
+    /// A Zenoh configuration file for the rest, resolved.
+    pub zenoh_config: Option<String>,
+    /// What a remote goal is checked against.
+    pub goal: GoalChecks,
+}
+
+/// `endpoint` bound to `interface`: Zenoh's `#iface=NAME`, or `#bind=ADDRESS:0` for a
+/// connection from an address (a listen endpoint is on that address already).
+fn bound(endpoint: &str, interface: Option<&Interface>, listening: bool) -> String {
+    match interface {
+        Some(Interface::Name(n)) => format!("{endpoint}#iface={n}"),
+        Some(Interface::Address(a)) if !listening => match a {
+            IpAddr::V4(v4) => format!("{endpoint}#bind={v4}:0"),
+            IpAddr::V6(v6) => format!("{endpoint}#bind=[{v6}]:0"),
+        },
+        _ => endpoint.to_string(),
+    }
+}
+
+impl GatewayPlan {
+    /// `[gateway]` of the validated configuration `config` (read from `file`, whose text is
+    /// `text`), for cell `cell` (the command line may have renamed it) whose robot reaches
+    /// `reach`.
+    ///
+    /// # Errors
+    /// A key the validation could not check alone (none today: the validation parsed every
+    /// endpoint and the interface).
+    pub fn resolve(
+        file: &str,
+        text: &str,
+        config: &CellConfig,
+        cell: &str,
+        reach: Reach,
+    ) -> Result<GatewayPlan, ConfigError> {
+        let g = &config.gateway;
+        let fail = |key: &str, reason: String| ConfigError::at(file, text, "gateway", key, reason);
+        let interface = g.interface().map_err(|r| fail("interface", r))?;
+        let endpoints = |key: &str, list: &[String], listening: bool| {
+            list.iter()
+                .map(|e| {
+                    let ep = Endpoint::parse(e).map_err(|r| fail(key, r))?;
+                    Ok(bound(&ep.to_zenoh(), interface.as_ref(), listening))
+                })
+                .collect::<Result<Vec<String>, ConfigError>>()
+        };
+        let listen = endpoints("listen", &g.listen_or_default(), true)?;
+        let connect = endpoints("connect", &g.connect, false)?;
+        let mut guarded = Vec::new();
+        if let Ok((local, _)) = config.fri_addresses() {
+            guarded.push(("fri.local", local.ip()));
+        }
+        if let Ok((local, _)) = config.netft_addresses() {
+            guarded.push(("netft.local", local.ip()));
+        }
+        guarded.retain(|(_, a)| !a.is_loopback());
+        Ok(GatewayPlan {
+            enabled: g.enabled,
+            file: file.to_string(),
+            cell: cell.to_string(),
+            listen,
+            connect,
+            interface,
+            guarded,
+            rates: policy::exported()
+                .into_iter()
+                .map(|name| (name, g.rate_of(name)))
+                .collect(),
+            allow_commands: g.allow_commands,
+            ros: g.ros.enabled.then_some(RosPlan {
+                distro: g.ros.distro,
+                domain_id: g.ros.domain_id,
+            }),
+            tls: g.tls.as_ref().map(|t| TlsPlan {
+                root_ca: CellConfig::resolve(file, &t.root_ca),
+                certificate: CellConfig::resolve(file, &t.certificate),
+                private_key: CellConfig::resolve(file, &t.private_key),
+            }),
+            zenoh_config: g
+                .zenoh_config
+                .as_ref()
+                .map(|z| CellConfig::resolve(file, z)),
+            goal: GoalChecks {
+                reach,
+                limits: config.supervisor.goal_limits(),
+                source: format!("[supervisor] of {file}"),
+            },
+        })
+    }
+
+    /// The rate limit of exported topic `name` (Hz; `None`: full or not exported).
+    #[must_use]
+    pub fn rate_of(&self, name: &str) -> Option<f64> {
+        self.rates
+            .iter()
+            .find(|(n, _)| *n == name)
+            .and_then(|(_, r)| *r)
+    }
+
+    /// Checks that a named interface exists on this host and carries none of the addresses
+    /// the gateway must keep off (an address interface was checked at load).
+    ///
+    /// # Errors
+    /// Why the interface may not be used.
+    pub fn check_interface(&self) -> Result<(), String> {
+        let Some(Interface::Name(name)) = &self.interface else {
+            return Ok(());
+        };
+        let all = pnet_datalink::interfaces();
+        let Some(iface) = all.iter().find(|i| &i.name == name) else {
+            let names: Vec<&str> = all.iter().map(|i| i.name.as_str()).collect();
+            return Err(format!(
+                "{}: gateway.interface \"{name}\": no such interface on this host (it has {})",
+                self.file,
+                names.join(", ")
+            ));
+        };
+        for (key, a) in &self.guarded {
+            if iface.ips.iter().any(|n| n.ip() == *a) {
+                return Err(format!(
+                    "{}: gateway.interface \"{name}\" carries {key}'s address {a}: the gateway \
+                     never uses the robot's or the sensor's network; give it an interface of \
+                     its own",
+                    self.file
+                ));
+            }
+        }
+        Ok(())
+    }
+}
