@@ -339,19 +339,32 @@ fn a_bad_gateway_key_is_refused_at_its_line() {
     let e = refused(|t| t.replace("allow_commands = false", "allow_comands = false"));
     assert_eq!(e.line, line_of(&text, "allow_commands = false"), "{e}");
     assert!(e.reason.contains("allow_comands"), "{e}");
-    // a rate for a topic that never leaves the host, for no topic, out of range, a word
-    let e = refused(|t| t.replace("state = 100\n", "\"robot/command\" = 10\n"));
+    // a rate for a topic that never leaves the host, for no topic (the plan knows the topics),
+    // out of range, a word
+    let (path, _) = shipped();
+    let planned = |edit: &str| {
+        cell::plan::Plan::from_text(
+            &path,
+            &text.replace("state = 100\n", edit),
+            &cell::plan::Overrides::default(),
+        )
+        .unwrap_err()
+        .to_string()
+    };
+    let e = planned("\"robot/command\" = 10\n");
     assert!(
-        e.reason.contains("gateway.rates.\"robot/command\"")
-            && e.reason.contains("never leaves the host"),
+        e.contains("gateway.rates.\"robot/command\"") && e.contains("never leaves the host"),
         "{e}"
     );
-    assert_eq!(e.line, line_of(&text, "state = 100"), "{e}");
-    let e = refused(|t| t.replace("state = 100\n", "\"ft/raw\" = \"full\"\n"));
-    assert!(e.reason.contains("never leaves the host"), "{e}");
-    let e = refused(|t| t.replace("state = 100\n", "stat = 100\n"));
     assert!(
-        e.reason.contains("gateway.rates.stat") && e.reason.contains("no topic"),
+        e.contains(&format!("cell.toml:{}:", line_of(&text, "state = 100"))),
+        "{e}"
+    );
+    let e = planned("\"ft/raw\" = \"full\"\n");
+    assert!(e.contains("never leaves the host"), "{e}");
+    let e = planned("stat = 100\n");
+    assert!(
+        e.contains("gateway.rates.stat") && e.contains("no topic"),
         "{e}"
     );
     let e = refused(|t| t.replace("state = 100\n", "state = -1\n"));

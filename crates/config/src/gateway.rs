@@ -286,3 +286,15 @@ pub fn rate_key(name: &str) -> String {
         format!("\"{name}\"")
     }
 }
+
+/// The error of `[gateway.rates]` key `key` (as [`rate_key`] writes it) in the configuration
+/// `text` of `file`: at its line in `[gateway.rates]`, or at `rates` of `[gateway]` when the
+/// rates are an inline table.
+#[must_use]
+pub fn rate_error(file: &str, text: &str, key: &str, reason: String) -> crate::ConfigError {
+    let mut e = crate::ConfigError::at(file, text, "gateway.rates", key, reason);
+    if e.line == 0 {
+        e.line = crate::line_of(text, "gateway", "rates");
+    }
+    e
+}

@@ -577,7 +577,7 @@ fn line_at(text: &str, offset: usize) -> usize {
 }
 
 /// The line of `key = ...` inside `[table]` (or of the table header, or 0).
-fn line_of(text: &str, table: &str, key: &str) -> usize {
+pub(crate) fn line_of(text: &str, table: &str, key: &str) -> usize {
     let mut in_table = table.is_empty();
     let mut table_line = 0;
     for (i, raw) in text.lines().enumerate() {
@@ -889,8 +889,8 @@ impl CellConfig {
         self.check_gateway(file, text)
     }
 
-    /// `[gateway]`: its interface and endpoints never the robot's or the sensor's, its rates
-    /// for exported topics only; its files exist when it runs (`enabled`).
+    /// `[gateway]`: its interface and endpoints never the robot's or the sensor's, its rates in
+    /// range; its files exist when it runs (`enabled`).
     fn check_gateway(&self, file: &str, text: &str) -> Result<(), ConfigError> {
         use gateway::{Endpoint, Interface, MAX_DOMAIN_ID, MAX_RATE_HZ, Rate};
         let g = &self.gateway;
@@ -964,33 +964,10 @@ impl CellConfig {
                 ));
             }
         }
+        // (the rates' topic names are checked by the gateway's plan, which knows the topics)
         for (name, rate) in &g.rates {
             let key = gateway::rate_key(name);
-            let fail = |reason: String| {
-                let mut e = ConfigError::at(file, text, "gateway.rates", &key, reason);
-                if e.line == 0 {
-                    e.line = line_of(text, "gateway", "rates");
-                }
-                e
-            };
-            if !bus::TOPICS.iter().any(|t| t.name == name) {
-                let names: Vec<&str> = bus::TOPICS
-                    .iter()
-                    .map(|t| t.name)
-                    .filter(|n| !bus::NEVER_EXPORTED.contains(n))
-                    .collect();
-                return Err(fail(format!(
-                    "no topic \"{name}\"; the exported topics are {}",
-                    names.join(", ")
-                )));
-            }
-            if bus::NEVER_EXPORTED.contains(&name.as_str()) {
-                return Err(fail(format!(
-                    "\"{name}\" never leaves the host ({}: the robot link's and the sensor's \
-                     raw traffic and the supervisor's word to the servo), so it has no rate",
-                    bus::NEVER_EXPORTED.join(", ")
-                )));
-            }
+            let fail = |reason: String| gateway::rate_error(file, text, &key, reason);
             match rate {
                 Rate::Hz(v) if v.is_finite() && (0.0..=MAX_RATE_HZ).contains(v) => {}
                 Rate::Hz(v) => {

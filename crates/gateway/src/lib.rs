@@ -114,8 +114,8 @@ impl GatewayPlan {
     /// `reach`.
     ///
     /// # Errors
-    /// A key the validation could not check alone (none today: the validation parsed every
-    /// endpoint and the interface).
+    /// A rate for no topic, or for one that never leaves the host (the configuration's own
+    /// validation does not know the topics).
     pub fn resolve(
         file: &str,
         text: &str,
@@ -134,6 +134,29 @@ impl GatewayPlan {
                 })
                 .collect::<Result<Vec<String>, ConfigError>>()
         };
+        // a rate for each topic named, and only for exported ones
+        for name in g.rates.keys() {
+            let reason = if !bus::TOPICS.iter().any(|t| t.name == name) {
+                format!(
+                    "no topic \"{name}\"; the exported topics are {}",
+                    policy::exported().join(", ")
+                )
+            } else if !remote::exportable(name) {
+                format!(
+                    "\"{name}\" never leaves the host ({}: the robot link's and the sensor's raw \
+                     traffic and the supervisor's word to the servo), so it has no rate",
+                    remote::NEVER_EXPORTED.join(", ")
+                )
+            } else {
+                continue;
+            };
+            return Err(cellconfig::gateway::rate_error(
+                file,
+                text,
+                &cellconfig::gateway::rate_key(name),
+                reason,
+            ));
+        }
         let listen = endpoints("listen", &g.listen_or_default(), true)?;
         let connect = endpoints("connect", &g.connect, false)?;
         let mut guarded = Vec::new();

@@ -425,3 +425,170 @@ fn with_commands_allowed_a_goal_is_checked_as_cellctl_checks_it_then_sent() {
     assert_eq!((got.x, got.duration_s), (ok.x, 2.0));
     assert!(got.header.is_valid() && got.header.timestamp_ns > 0);
 }
+
+/// Runs openssl with `args` in `dir`; false when it is not installed.
+fn openssl(dir: &std::path::Path, args: &[&str]) -> bool {
+    match std::process::Command::new("openssl")
+        .args(args)
+        .current_dir(dir)
+        .output()
+    {
+        Ok(out) => {
+            assert!(
+                out.status.success(),
+                "openssl {args:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            true
+        }
+        Err(_) => false,
+    }
+}
+
+/// A test authority and two certificates it signed (the gateway's, a client's), in `dir`.
+fn certificates(dir: &std::path::Path) -> bool {
+    let ec = [
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+    ];
+    let mut ca = vec!["req", "-x509"];
+    ca.extend(ec);
+    ca.extend([
+        "-keyout",
+        "ca-key.pem",
+        "-out",
+        "ca.pem",
+        "-days",
+        "2",
+        "-subj",
+        "/CN=dqcell test authority",
+        "-addext",
+        "basicConstraints=critical,CA:TRUE",
+        "-addext",
+        "keyUsage=critical,keyCertSign,cRLSign",
+    ]);
+    if !openssl(dir, &ca) {
+        return false;
+    }
+    std::fs::write(
+        dir.join("ext"),
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\n\
+         keyUsage=critical,digitalSignature\nextendedKeyUsage=serverAuth,clientAuth\n",
+    )
+    .unwrap();
+    for who in ["gateway", "client"] {
+        let key = format!("{who}-key.pem");
+        let csr = format!("{who}.csr");
+        let pem = format!("{who}.pem");
+        let mut req = vec!["req"];
+        req.extend(ec);
+        req.extend(["-keyout", &key, "-out", &csr, "-subj", "/CN=localhost"]);
+        openssl(dir, &req);
+        openssl(
+            dir,
+            &[
+                "x509",
+                "-req",
+                "-in",
+                &csr,
+                "-CA",
+                "ca.pem",
+                "-CAkey",
+                "ca-key.pem",
+                "-CAcreateserial",
+                "-out",
+                &pem,
+                "-days",
+                "2",
+                "-extfile",
+                "ext",
+            ],
+        );
+    }
+    true
+}
+
+fn tls_client(
+    port: u16,
+    dir: &std::path::Path,
+    with_certificate: bool,
+) -> Result<zenoh::Session, remote::SessionError> {
+    let mut c = remote::client_config(&format!("tls/127.0.0.1:{port}")).unwrap();
+    let path = |f: &str| format!("\"{}\"", dir.join(f).display());
+    c.insert_json5("transport/link/tls/root_ca_certificate", &path("ca.pem"))
+        .unwrap();
+    if with_certificate {
+        c.insert_json5(
+            "transport/link/tls/connect_certificate",
+            &path("client.pem"),
+        )
+        .unwrap();
+        c.insert_json5(
+            "transport/link/tls/connect_private_key",
+            &path("client-key.pem"),
+        )
+        .unwrap();
+        // (Zenoh presents a client's certificate only with mutual TLS on its side too)
+        c.insert_json5("transport/link/tls/enable_mtls", "true")
+            .unwrap();
+    }
+    c.insert_json5("connect/timeout_ms", "1500").unwrap();
+    remote::open(c)
+}
+
+fn tokens(session: &zenoh::Session) -> Vec<String> {
+    let replies = session
+        .liveliness()
+        .get(remote::ALL_CELLS)
+        .timeout(Duration::from_secs(2))
+        .wait()
+        .unwrap();
+    let mut cells = Vec::new();
+    while let Ok(r) = replies.recv() {
+        if let Ok(s) = r.result() {
+            cells.push(s.key_expr().as_str().to_string());
+        }
+    }
+    cells
+}
+
+#[test]
+fn over_tls_only_a_holder_of_a_certificate_of_the_authority_connects() {
+    let dir = std::env::temp_dir().join(format!("dqcell-gw-tls-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    if !certificates(&dir) {
+        eprintln!("skipped: openssl is not installed (it makes the test's certificates)");
+        return;
+    }
+    let name = unique_cell("tls");
+    let port = free_port();
+    let mut p = plan(&name, port, false);
+    p.listen = vec![format!("tls/127.0.0.1:{port}")];
+    let file = |f: &str| dir.join(f).display().to_string();
+    p.tls = Some(gateway::TlsPlan {
+        root_ca: file("ca.pem"),
+        certificate: file("gateway.pem"),
+        private_key: file("gateway-key.pem"),
+    });
+    let cell = Cell::open(&name, Process::Gateway).unwrap();
+    let mut gateway = Gateway::open(&p, &cell).unwrap();
+    let with = tls_client(port, &dir, true).unwrap();
+    settle(&mut gateway);
+    assert!(
+        tokens(&with).contains(&remote::liveliness_key(&name)),
+        "a client with a certificate sees the cell"
+    );
+    let info = ask(&mut gateway, &with, &remote::info_key(&name), None).unwrap();
+    assert!(info.contains(&name), "{info}");
+    // mutual TLS: without a certificate of the authority, no link (a client session that
+    // reaches nothing does not open)
+    let without = tls_client(port, &dir, false);
+    assert!(
+        matches!(&without, Err(remote::SessionError::Open(_))),
+        "a client without a certificate reached the cell"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
