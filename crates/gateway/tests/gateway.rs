@@ -172,7 +172,7 @@ fn a_remote_client_sees_the_state_at_its_rate_and_never_a_key_that_stays_on_the_
         let mut c = JointCommand::default();
         commands.publish_stamped(&mut c, true).unwrap();
         k += 1;
-        if k % 4 == 0 {
+        if k.is_multiple_of(4) {
             gateway.cycle();
         }
         std::thread::sleep(Duration::from_millis(1));
