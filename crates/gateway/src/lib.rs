@@ -241,3 +241,65 @@ impl GatewayPlan {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+
+    #[test]
+    fn endpoints_are_bound_to_the_interface() {
+        let name = Interface::Name("eth2".into());
+        let address = Interface::Address("10.10.0.5".parse().unwrap());
+        let v6 = Interface::Address("fd00::5".parse().unwrap());
+        assert_eq!(
+            bound("tcp/0.0.0.0:7447", Some(&name), true),
+            "tcp/0.0.0.0:7447#iface=eth2"
+        );
+        assert_eq!(
+            bound("tcp/10.0.0.1:7447", Some(&name), false),
+            "tcp/10.0.0.1:7447#iface=eth2"
+        );
+        assert_eq!(
+            bound("tcp/10.10.0.5:7447", Some(&address), true),
+            "tcp/10.10.0.5:7447"
+        );
+        assert_eq!(
+            bound("tcp/10.0.0.1:7447", Some(&address), false),
+            "tcp/10.0.0.1:7447#bind=10.10.0.5:0"
+        );
+        assert_eq!(
+            bound("tcp/[fd00::1]:7447", Some(&v6), false),
+            "tcp/[fd00::1]:7447#bind=[fd00::5]:0"
+        );
+        assert_eq!(bound("tcp/10.0.0.1:7447", None, false), "tcp/10.0.0.1:7447");
+    }
+
+    #[test]
+    fn a_named_interface_that_carries_a_link_address_is_refused_when_the_gateway_starts() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+        let text = std::fs::read_to_string(path).unwrap();
+        let config = CellConfig::parse(path, &text).unwrap();
+        let reach = Reach {
+            centre: dq::Vec3::zeros(),
+            radius: 1.0,
+            source: "test",
+        };
+        let mut plan = GatewayPlan::resolve(path, &text, &config, "lwr", reach).unwrap();
+        // the simulated cell's links are on loopback: nothing to keep off
+        assert!(plan.guarded.is_empty());
+        plan.interface = Some(Interface::Name("lo".into()));
+        assert_eq!(plan.check_interface(), Ok(()));
+        // as if the robot's network were on it
+        plan.guarded = vec![("fri.local", "127.0.0.1".parse().unwrap())];
+        let e = plan.check_interface().unwrap_err();
+        assert!(
+            e.contains("\"lo\" carries fri.local's address 127.0.0.1"),
+            "{e}"
+        );
+        plan.interface = Some(Interface::Name("no-such-if0".into()));
+        let e = plan.check_interface().unwrap_err();
+        assert!(e.contains("no such interface"), "{e}");
+    }
+}
