@@ -1,0 +1,3 @@
+//! The gateway process's library (issue 17).
+
+pub mod ros;
