@@ -569,3 +569,67 @@ fn a_wrong_clock_offset_is_refused_at_declaration() {
     let e = RosPublisher::declare(&gw, view(Distro::Jazzy), -2 * OFFSET, MONO).unwrap_err();
     assert!(e.to_string().contains("outside 1970..2038"), "{e}");
 }
+
+/// A log sink shared with the test.
+#[derive(Clone, Default)]
+struct Sink(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl std::io::Write for Sink {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+#[test]
+fn refusals_are_logged_once_per_kind_and_all_counted() {
+    let (gw, _port) = sessions();
+    let mut p = RosPublisher::declare(&gw, view(Distro::Jazzy), OFFSET, MONO).unwrap();
+    let sink = Sink::default();
+    let writer = sink.clone();
+    let subscriber = tracing_subscriber::fmt()
+        .with_ansi(false)
+        .with_max_level(tracing::Level::WARN)
+        .with_writer(move || writer.clone())
+        .finish();
+    tracing::subscriber::with_default(subscriber, || {
+        for i in 0..5 {
+            let mut bad = state(i);
+            bad.qd[1] = f64::NAN;
+            assert_eq!(p.on_state(&bad).unwrap_err().kind(), SkipKind::NotFinite);
+        }
+        for i in 0..3 {
+            let mut w = WrenchState {
+                header: Header::new(i, MONO, false),
+                ..Default::default()
+            };
+            w.compensated[0] = 1.0;
+            assert_eq!(p.on_wrench(&w).unwrap_err().kind(), SkipKind::NotValid);
+        }
+        // a good one in between changes nothing
+        p.on_state(&state(9)).unwrap();
+        let mut bad = state(10);
+        bad.tau[0] = f64::NEG_INFINITY;
+        assert_eq!(p.on_state(&bad).unwrap_err().kind(), SkipKind::NotFinite);
+    });
+    let log = String::from_utf8(sink.0.lock().unwrap().clone()).unwrap();
+    let ours: Vec<&str> = log
+        .lines()
+        .filter(|l| l.contains("ROS 2 view: message not published"))
+        .collect();
+    assert_eq!(ours.len(), 2, "{log}");
+    assert!(ours.iter().all(|l| l.contains("WARN")), "{log}");
+    assert!(ours[0].contains("joint_states: qd is not finite"), "{log}");
+    assert!(
+        ours[1].contains("wrench: the bus message is marked invalid"),
+        "{log}"
+    );
+    let c = p.counters();
+    assert_eq!(c.skipped(SkipKind::NotFinite), 6);
+    assert_eq!(c.skipped(SkipKind::NotValid), 3);
+    assert_eq!(c.published(TopicId::JointStates), 1);
+    assert_eq!(c.published(TopicId::Wrench), 0);
+}
