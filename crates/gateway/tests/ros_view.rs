@@ -633,3 +633,137 @@ fn refusals_are_logged_once_per_kind_and_all_counted() {
     assert_eq!(c.published(TopicId::JointStates), 1);
     assert_eq!(c.published(TopicId::Wrench), 0);
 }
+
+#[test]
+fn a_remote_subscriber_that_stops_reading_never_holds_the_gateway_up() {
+    let port = free_port();
+    let mut c = config(Some(port), None);
+    // a "block" put would wait 2 minutes for the stuck reader before Zenoh closed the link
+    // (5 s by default): only "drop" gets through the burst below before the watchdog
+    c.insert_json5(
+        "transport/link/tx/queue/congestion_control/block/wait_before_close",
+        "120000000",
+    )
+    .unwrap();
+    let gw = zenoh::open(c).wait().unwrap();
+    let mut p = RosPublisher::declare(&gw, view(Distro::Jazzy), OFFSET, MONO).unwrap();
+    let ros = ros_side(port);
+    let live = ros.declare_subscriber(JOINT_STATES_KEY).wait().unwrap();
+    let deadline = Instant::now() + WAIT;
+    while live
+        .recv_timeout(Duration::from_millis(50))
+        .unwrap()
+        .is_none()
+    {
+        assert!(Instant::now() < deadline, "no route within {WAIT:?}");
+        p.on_state(&state(0)).unwrap();
+    }
+    let before = p.counters().published(TopicId::JointStates);
+    // a subscriber to everything that never reads: its queue fills, then the ROS side's
+    // session stops reading the connection, then the gateway's send queue fills
+    let _stuck = ros.declare_subscriber("0/**").wait().unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    const N: u32 = 3000;
+    let (done_tx, done_rx) = std::sync::mpsc::channel();
+    let worker = std::thread::spawn(move || {
+        for i in 0..N {
+            p.on_state(&state(i)).unwrap();
+        }
+        done_tx.send(()).unwrap();
+        p
+    });
+    // a watchdog, not a time limit on the gateway: with congestion control "block" this would
+    // wait for the stuck reader
+    assert!(
+        done_rx.recv_timeout(Duration::from_secs(60)).is_ok(),
+        "on_state blocked behind a subscriber that does not read"
+    );
+    let p = worker.join().unwrap();
+    // every put returned; what the network could not take was dropped
+    assert_eq!(
+        p.counters().published(TopicId::JointStates),
+        before + u64::from(N)
+    );
+    let mut received = 0;
+    while live.try_recv().unwrap().is_some() {
+        received += 1;
+    }
+    assert!(received < N, "{received} of {N}: the reader was not stuck");
+}
+
+/// Not a check: the cost of one state (three topics encoded and put) with a remote subscriber
+/// taking every topic, what arrives of a burst, and the same with a remote subscriber that
+/// stops reading (its queue full: congestion control drop must keep the gateway going).
+/// `cargo test -p gateway --test ros_view -- --ignored --nocapture cost`.
+#[test]
+#[ignore = "a measurement, printed"]
+fn cost_of_a_state() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    let (gw, port) = sessions();
+    let mut p = RosPublisher::declare(&gw, view(Distro::Jazzy), OFFSET, MONO).unwrap();
+    let ros = ros_side(port);
+    let js = Arc::new(AtomicU64::new(0));
+    let every = Arc::new(AtomicU64::new(0));
+    let (js2, every2) = (js.clone(), every.clone());
+    let _sub = ros
+        .declare_subscriber(JOINT_STATES_KEY)
+        .callback(move |_| {
+            js2.fetch_add(1, Ordering::Relaxed);
+        })
+        .wait()
+        .unwrap();
+    let _all = ros
+        .declare_subscriber("0/**")
+        .callback(move |_| {
+            every2.fetch_add(1, Ordering::Relaxed);
+        })
+        .wait()
+        .unwrap();
+    let deadline = Instant::now() + WAIT;
+    while js.load(Ordering::Relaxed) == 0 {
+        assert!(Instant::now() < deadline);
+        p.on_state(&state(0)).unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let run = |p: &mut RosPublisher, label: &str, n: u32, pause: Option<Duration>| {
+        std::thread::sleep(Duration::from_millis(300));
+        let (js0, every0) = (js.load(Ordering::Relaxed), every.load(Ordering::Relaxed));
+        let mut times = Vec::with_capacity(n as usize);
+        let start = Instant::now();
+        for i in 0..n {
+            let s = state(i);
+            let t0 = Instant::now();
+            p.on_state(&s).unwrap();
+            times.push(t0.elapsed());
+            if let Some(d) = pause {
+                std::thread::sleep(d);
+            }
+        }
+        let wall = start.elapsed();
+        std::thread::sleep(Duration::from_millis(500));
+        times.sort();
+        let q = |f: f64| times[((times.len() as f64 - 1.0) * f) as usize].as_secs_f64() * 1e6;
+        println!(
+            "{label}: {n} states in {:.0} ms, on_state p50 {:.1} us, p99 {:.1} us, max {:.1} us; \
+             received: joint_states {}, all topics {} of {}",
+            wall.as_secs_f64() * 1e3,
+            q(0.5),
+            q(0.99),
+            q(1.0),
+            js.load(Ordering::Relaxed) - js0,
+            every.load(Ordering::Relaxed) - every0,
+            3 * n
+        );
+    };
+    run(&mut p, "burst", 5000, None);
+    run(&mut p, "1 kHz", 2000, Some(Duration::from_millis(1)));
+    // a remote subscriber that never reads: its queue (256) fills, Zenoh's reader blocks
+    let _stuck = ros.declare_subscriber("0/**").wait().unwrap();
+    run(
+        &mut p,
+        "stuck subscriber, 1 kHz",
+        2000,
+        Some(Duration::from_millis(1)),
+    );
+}
