@@ -15,12 +15,15 @@
 //! - [`commands`]: what a remote command must pass (the same checks and texts as a local
 //!   `cellctl`'s, `cellconfig::commands`);
 //! - [`info`]: the `@info` description;
+//! - [`ros`]: the ROS 2 view on Zenoh (rmw_zenoh's keys, tokens and attachment; the encoding is
+//!   `rosview`'s);
 //! - [`Gateway`]: the loop, one [`Gateway::cycle`] per poll.
 
 pub mod acl;
 pub mod commands;
 pub mod info;
 pub mod policy;
+pub mod ros;
 mod run;
 
 use std::net::IpAddr;
