@@ -430,13 +430,20 @@ impl Plan {
         // the sensor's rate is the wrench pipeline's clock
         let sensor_hz = wrench_config.sample_rate_hz;
         let trigger = Trigger::resolve(c.admittance.trigger, sensor_hz, c.admittance.rate_hz);
+        // the ROS 2 view (when on) describes the chain loaded here, its wrench in the control
+        // frame of the wrench file
         let gateway = GatewayPlan::resolve(
             file,
             text,
             c,
             &c.cell.name,
             cellconfig::commands::chain_reach(chain.params()),
-        )?;
+        )?
+        .with_robot(
+            &CellConfig::resolve(file, &c.cell.robot),
+            &chain,
+            wrench_config.control_in_flange,
+        );
         Ok(Plan {
             file: file.to_string(),
             name: c.cell.name.clone(),
@@ -540,5 +547,41 @@ fn load_chain(file: &str, config: &CellConfig) -> Result<SerialChain, PlanError>
             reason: format!("{robot}: a cell drives one serial arm; this is a two-arm robot"),
             file: robot,
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use super::*;
+
+    #[test]
+    fn the_gateway_plan_carries_the_cells_chain_for_the_ros_view_when_it_is_on() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/cell.toml");
+        let shipped = std::fs::read_to_string(path).unwrap();
+        // as shipped, the view is off: no robot is carried
+        let p = Plan::from_text(path, &shipped, &Overrides::default()).unwrap();
+        assert_eq!(p.gateway.ros, None);
+        let text = shipped.replace(
+            "[gateway.ros]\n# The ROS 2 view (rmw_zenoh's keys, CDR payloads), off by default; \
+             \"jazzy\" or \"humble\", and\n# the ROS_DOMAIN_ID (0 to 232) of the ROS 2 \
+             machines.\nenabled = false",
+            "[gateway.ros]\nenabled = true",
+        );
+        assert_ne!(text, shipped, "the [gateway.ros] table was found");
+        let p = Plan::from_text(path, &text, &Overrides::default()).unwrap();
+        let ros = p.gateway.ros.as_ref().expect("the view is on");
+        let robot = ros.robot.as_ref().expect("the chain is carried");
+        assert_eq!(robot.chain.params(), p.chain.params());
+        assert!(robot.source.ends_with("lwr4plus.toml"), "{}", robot.source);
+        assert_eq!(
+            robot.control_in_flange,
+            p.admittance.wrench_config.control_in_flange
+        );
+        // and the view builds from it, on the cell's name
+        let view = ros.view(&p.name).unwrap();
+        assert_eq!(view.namespace(), "/lwr");
+        assert_eq!(view.joint_names().len(), p.chain.dof());
     }
 }

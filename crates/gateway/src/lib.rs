@@ -32,16 +32,76 @@ use cellconfig::commands::Reach;
 use cellconfig::gateway::{Endpoint, Interface, RosDistro};
 use cellconfig::{CellConfig, ConfigError};
 use control::goal::GoalLimits;
+use model::SerialChain;
 
 pub use run::{Gateway, GatewayError};
 
 /// The ROS 2 view's settings (`[gateway.ros]`, when on).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RosPlan {
     /// The distribution of the ROS 2 machines.
     pub distro: RosDistro,
     /// Their `ROS_DOMAIN_ID`.
     pub domain_id: u32,
+    /// The cell's robot, which the view describes (the URDF, the links' transforms): given by
+    /// the cell's plan ([`GatewayPlan::with_robot`]); without it the gateway refuses to start
+    /// the view.
+    pub robot: Option<RosRobot>,
+}
+
+/// The robot the ROS 2 view describes: the chain the cell's plan loaded and the wrench
+/// pipeline's control frame.
+#[derive(Clone, Debug)]
+pub struct RosRobot {
+    /// The robot description file it was loaded from (for messages).
+    pub source: String,
+    /// The chain.
+    pub chain: SerialChain,
+    /// The control frame in the flange, vec8 (`x^f_c`, the wrench file's
+    /// `control_in_flange`): the frame of `/<c>/wrench`.
+    pub control_in_flange: [f64; 8],
+}
+
+impl PartialEq for RosRobot {
+    /// The same file, control frame, chain parameters and locked joints (a chain is built
+    /// from these alone).
+    fn eq(&self, other: &RosRobot) -> bool {
+        self.source == other.source
+            && self.control_in_flange == other.control_in_flange
+            && self.chain.params() == other.chain.params()
+            && self.chain.locked() == other.chain.locked()
+    }
+}
+
+impl RosPlan {
+    /// The [`rosview::RosView`] of cell `cell` on this plan.
+    ///
+    /// # Errors
+    /// Why it cannot be built, naming the cause: no robot given, a robot the view cannot
+    /// describe, a domain id out of range, a control frame that is not a pose.
+    pub fn view(&self, cell: &str) -> Result<rosview::RosView, String> {
+        let Some(robot) = &self.robot else {
+            return Err(format!(
+                "the ROS 2 view of cell \"{cell}\" has no robot to describe (the cell's plan \
+                 gives it; this gateway plan was made without one)"
+            ));
+        };
+        let settings = rosview::RosSettings {
+            cell: cell.to_string(),
+            domain_id: self.domain_id,
+            distro: match self.distro {
+                RosDistro::Jazzy => rosview::rmw::Distro::Jazzy,
+                RosDistro::Humble => rosview::rmw::Distro::Humble,
+            },
+            control_in_flange: robot.control_in_flange,
+        };
+        rosview::RosView::new(settings, &robot.chain).map_err(|e| {
+            format!(
+                "the ROS 2 view of cell \"{cell}\" (robot {}) cannot be built: {e}",
+                robot.source
+            )
+        })
+    }
 }
 
 /// The TLS files (`[gateway.tls]`), their paths resolved.
@@ -186,6 +246,7 @@ impl GatewayPlan {
             ros: g.ros.enabled.then_some(RosPlan {
                 distro: g.ros.distro,
                 domain_id: g.ros.domain_id,
+                robot: None,
             }),
             tls: g.tls.as_ref().map(|t| TlsPlan {
                 root_ca: CellConfig::resolve(file, &t.root_ca),
@@ -202,6 +263,26 @@ impl GatewayPlan {
                 source: format!("[supervisor] of {file}"),
             },
         })
+    }
+
+    /// The plan with the robot the ROS 2 view describes, when the view is on (`source`: the
+    /// robot description file; `control_in_flange`: the wrench pipeline's control frame in
+    /// the flange, vec8). Off, the plan is unchanged.
+    #[must_use]
+    pub fn with_robot(
+        mut self,
+        source: &str,
+        chain: &SerialChain,
+        control_in_flange: [f64; 8],
+    ) -> GatewayPlan {
+        if let Some(ros) = &mut self.ros {
+            ros.robot = Some(RosRobot {
+                source: source.to_string(),
+                chain: chain.clone(),
+                control_in_flange,
+            });
+        }
+        self
     }
 
     /// The rate limit of exported topic `name` (Hz; `None`: full or not exported).
