@@ -12,7 +12,11 @@
 //!
 //! `processes` are the cell's alive nodes but client tools (the gateway is one of them);
 //! `rate_hz` is `null` for a topic exported at its full rate; `commands` the command topics
-//! the gateway takes (`operator` alone, for a hold, without `allow_commands`).
+//! the gateway takes (`operator` alone, for a hold, without `allow_commands`). With
+//! `[gateway.ros] enabled`, `ros` is
+//! `{ "enabled": true, "distro": "jazzy", "domain_id": 0, "running": true,
+//!    "namespace": "/lwr", "node": "/lwr/dqcell_gateway" }`: `running` whether the gateway
+//! declared the view (it does not start without it).
 
 use serde_json::{Value, json};
 
@@ -28,9 +32,15 @@ pub fn host_name() -> String {
         .unwrap_or_else(|| "unknown".to_string())
 }
 
-/// The description of the cell of `plan` whose alive nodes are `nodes`.
+/// The description of the cell of `plan` whose alive nodes are `nodes`; `ros_running`:
+/// whether the ROS 2 view is declared.
 #[must_use]
-pub fn describe(plan: &GatewayPlan, host: &str, nodes: &[bus::NodeInfo]) -> Value {
+pub fn describe(
+    plan: &GatewayPlan,
+    host: &str,
+    nodes: &[bus::NodeInfo],
+    ros_running: bool,
+) -> Value {
     let processes: Vec<Value> = nodes
         .iter()
         .filter(|n| n.process != Some(bus::Process::Client))
@@ -69,6 +79,9 @@ pub fn describe(plan: &GatewayPlan, host: &str, nodes: &[bus::NodeInfo]) -> Valu
                 cellconfig::gateway::RosDistro::Humble => "humble",
             },
             "domain_id": r.domain_id,
+            "running": ros_running,
+            "namespace": format!("/{}", rosview::ros_name(&plan.cell)),
+            "node": format!("/{}/{}", rosview::ros_name(&plan.cell), rosview::NODE_NAME),
         }),
         None => json!({ "enabled": false }),
     };

@@ -34,7 +34,7 @@ use cellconfig::{CellConfig, ConfigError};
 use control::goal::GoalLimits;
 use model::SerialChain;
 
-pub use run::{Gateway, GatewayError};
+pub use run::{Gateway, GatewayError, wall_clock_offset};
 
 /// The ROS 2 view's settings (`[gateway.ros]`, when on).
 #[derive(Clone, Debug, PartialEq)]

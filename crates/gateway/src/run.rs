@@ -4,7 +4,10 @@
 
 use std::any::Any;
 
-use bus::{CompliantReference, Goal, NodeInfo, OperatorCommand, Process, SimPush, Topic};
+use bus::{
+    CellStatus, CompliantReference, Goal, NodeInfo, OperatorCommand, Process, RobotState, SimPush,
+    Topic, WrenchState,
+};
 use zenoh::Wait as _;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
@@ -15,6 +18,7 @@ use zenoh::query::{Query, Queryable};
 use crate::GatewayPlan;
 use crate::commands::{CommandChecks, Decision};
 use crate::policy::{RateLimiter, TopicVisitor, visit_all};
+use crate::ros::{RosCounters, RosPublisher, SkipKind};
 
 /// Why the gateway could not start or go on.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -25,6 +29,8 @@ pub enum GatewayError {
     Zenoh(String),
     /// A port of the bus could not be made.
     Bus(String),
+    /// The ROS 2 view (`[gateway.ros] enabled`) could not be built or declared: the cause.
+    Ros(String),
 }
 
 impl core::fmt::Display for GatewayError {
@@ -33,6 +39,7 @@ impl core::fmt::Display for GatewayError {
             GatewayError::Interface(m) => f.write_str(m),
             GatewayError::Zenoh(m) => write!(f, "gateway: zenoh: {m}"),
             GatewayError::Bus(m) => write!(f, "gateway: {m}"),
+            GatewayError::Ros(m) => write!(f, "gateway: [gateway.ros] enabled: {m}"),
         }
     }
 }
@@ -43,12 +50,25 @@ fn zenoh_error(what: &str) -> impl Fn(zenoh::Error) -> GatewayError + '_ {
     move |e| GatewayError::Zenoh(format!("{what}: {e}"))
 }
 
+/// The bus topics the ROS 2 view is fed from.
+const ROS_SOURCES: [&str; 4] = [
+    RobotState::NAME,
+    CompliantReference::NAME,
+    WrenchState::NAME,
+    CellStatus::NAME,
+];
+
 /// One exported topic: what is read of it on the bus and what goes out on Zenoh.
 struct TopicExport<T: Topic> {
     subscriber: bus::Subscriber<T>,
     publisher: Publisher<'static>,
     limiter: RateLimiter,
     key: String,
+    /// Whether the ROS 2 view takes this topic's admitted messages.
+    keep_admitted: bool,
+    /// The messages its limiter admitted in the last poll (when `keep_admitted`): what the
+    /// ROS 2 view is fed, so that it never goes faster than the native view.
+    admitted: Vec<T>,
     /// The newest message read, and the newest valid one.
     newest: Option<T>,
     newest_valid: Option<T>,
@@ -69,6 +89,7 @@ trait Export {
 
 impl<T: Topic> Export for TopicExport<T> {
     fn poll(&mut self, now_ns: u64) -> u64 {
+        self.admitted.clear();
         let mut pending: Vec<T> = Vec::new();
         if let Err(e) = self.subscriber.for_each(|m| pending.push(*m)) {
             tracing::warn!("gateway: {e}");
@@ -89,6 +110,9 @@ impl<T: Topic> Export for TopicExport<T> {
             };
             if !self.limiter.admit(t) {
                 continue;
+            }
+            if self.keep_admitted {
+                self.admitted.push(m);
             }
             let attachment = remote::Attachment::of(&m).to_bytes().to_vec();
             match self
@@ -175,6 +199,8 @@ impl TopicVisitor for Builder<'_> {
             publisher,
             limiter: RateLimiter::new(self.plan.rate_of(T::NAME)),
             key,
+            keep_admitted: self.plan.ros.is_some() && ROS_SOURCES.contains(&T::NAME),
+            admitted: Vec::new(),
             newest: None,
             newest_valid: None,
             read: 0,
@@ -196,6 +222,8 @@ pub struct CycleReport {
 /// The gateway of one cell: its Zenoh session, its exports, its token and queryables.
 pub struct Gateway {
     plan: GatewayPlan,
+    /// The ROS 2 view, when `[gateway.ros]` is on (undeclared before the session closes).
+    ros: Option<RosPublisher>,
     session: zenoh::Session,
     exports: Vec<Box<dyn Export>>,
     _token: LivelinessToken,
@@ -211,7 +239,8 @@ pub struct Gateway {
 impl Gateway {
     /// Opens the gateway of `plan` on `cell` (opened as [`Process::Gateway`]): checks the
     /// interface, opens the Zenoh session with [`crate::acl::zenoh_config`], declares the
-    /// exports, the token and the queryables.
+    /// exports, the token and the queryables, and, when `plan.ros` is set, the ROS 2 view
+    /// ([`RosPublisher`], with the run's wall-clock offset [`wall_clock_offset`]).
     ///
     /// # Errors
     /// [`GatewayError`].
@@ -227,12 +256,18 @@ impl Gateway {
     /// [`Gateway::open`] on a session opened already (tests).
     ///
     /// # Errors
-    /// [`GatewayError`].
+    /// [`GatewayError`]; [`GatewayError::Ros`] when the ROS 2 view is on and cannot be built
+    /// (no robot in the plan, one the view cannot describe) or declared.
     pub fn on_session(
         plan: &GatewayPlan,
         cell: &bus::Cell,
         session: zenoh::Session,
     ) -> Result<Gateway, GatewayError> {
+        // the ROS view first: a view that cannot be built fails before anything is declared
+        let view = match &plan.ros {
+            Some(r) => Some(r.view(&plan.cell).map_err(GatewayError::Ros)?),
+            None => None,
+        };
         let mut b = Builder {
             cell,
             session: &session,
@@ -274,7 +309,25 @@ impl Gateway {
                 .map_err(zenoh_error("command queryable"))?;
             commands.push((topic, q));
         }
+        let ros = match view {
+            Some(view) => {
+                let (offset_ns, _) = wall_clock_offset();
+                let p = RosPublisher::declare(&session, view, offset_ns, bus::monotonic_ns())
+                    .map_err(|e| GatewayError::Ros(e.to_string()))?;
+                tracing::info!(
+                    "gateway: ROS 2 view of cell \"{}\" on: node {}/{}, domain {}, {} topics",
+                    plan.cell,
+                    p.view().namespace(),
+                    rosview::NODE_NAME,
+                    p.view().settings().domain_id,
+                    p.view().topics().len()
+                );
+                Some(p)
+            }
+            None => None,
+        };
         Ok(Gateway {
+            ros,
             checks: CommandChecks {
                 cell: plan.cell.clone(),
                 allow: plan.allow_commands,
@@ -351,17 +404,72 @@ impl Gateway {
         report
     }
 
-    /// The ROS 2 view (`[gateway.ros]`, issue 17 point 4).
-    ///
-    /// ROS VIEW: this is where the `rosview` encoder (`crates/rosview`: CDR payloads,
-    /// rmw_zenoh's keys, liveliness tokens and attachment, the URDF) is called, when
-    /// `self.plan.ros` is set, with the newest state, reference, wrench and status
-    /// ([`Gateway::newest`]), and its samples put on this gateway's session. Until it is, the
-    /// ROS view is off whatever the configuration says (the `@info` description says what the
-    /// configuration asks).
-    #[allow(clippy::unused_self)]
+    /// The ROS 2 view (`[gateway.ros]`, issue 17 point 4): the state, reference, wrench and
+    /// status messages the exports' rate limiters admitted in this cycle, in their order, to
+    /// the [`RosPublisher`] (which puts with congestion control *drop*: it never blocks). The
+    /// ROS topics thus never go faster than the native view's; a refused message is counted
+    /// by the publisher.
     fn ros_view(&mut self) {
-        // ROS VIEW: `if let Some(ros) = &self.plan.ros { rosview encoder here }`
+        let Some(ros) = self.ros.as_mut() else {
+            return;
+        };
+        for e in &self.exports {
+            let any = e.as_any();
+            // a refusal is counted and logged (once per kind) by the publisher
+            if let Some(x) = any.downcast_ref::<TopicExport<RobotState>>() {
+                for m in &x.admitted {
+                    let _ = ros.on_state(m);
+                }
+            } else if let Some(x) = any.downcast_ref::<TopicExport<CompliantReference>>() {
+                for m in &x.admitted {
+                    let _ = ros.on_reference(m);
+                }
+            } else if let Some(x) = any.downcast_ref::<TopicExport<WrenchState>>() {
+                for m in &x.admitted {
+                    let _ = ros.on_wrench(m);
+                }
+            } else if let Some(x) = any.downcast_ref::<TopicExport<CellStatus>>() {
+                for m in &x.admitted {
+                    let _ = ros.on_status(m);
+                }
+            }
+        }
+    }
+
+    /// The ROS 2 view's publisher, when `[gateway.ros]` is on.
+    #[must_use]
+    pub fn ros(&self) -> Option<&RosPublisher> {
+        self.ros.as_ref()
+    }
+
+    /// What the ROS 2 view did, when it is on.
+    #[must_use]
+    pub fn ros_counters(&self) -> Option<&RosCounters> {
+        self.ros.as_ref().map(RosPublisher::counters)
+    }
+
+    /// The ROS 2 view's counters in one line for the periodic log (`None`: the view is off):
+    /// samples published per ROS topic and refusals per kind.
+    #[must_use]
+    pub fn ros_summary(&self) -> Option<String> {
+        let ros = self.ros.as_ref()?;
+        let c = ros.counters();
+        let published: Vec<String> = ros
+            .view()
+            .topics()
+            .iter()
+            .map(|t| format!("{} {}", t.name, c.published(t.id)))
+            .collect();
+        let refused: Vec<String> = SkipKind::ALL
+            .iter()
+            .map(|&k| format!("{} {}", k.name(), c.skipped(k)))
+            .collect();
+        Some(format!(
+            "ROS 2 view: published {}; refused {} ({})",
+            published.join(", "),
+            c.skipped_total(),
+            refused.join(", ")
+        ))
     }
 
     fn alive(&self) -> Vec<NodeInfo> {
@@ -369,7 +477,8 @@ impl Gateway {
     }
 
     fn answer_info(&self, q: &Query) {
-        let text = crate::info::describe(&self.plan, &self.host, &self.alive()).to_string();
+        let text = crate::info::describe(&self.plan, &self.host, &self.alive(), self.ros.is_some())
+            .to_string();
         if let Err(e) = q.reply(q.key_expr().clone(), text).wait() {
             tracing::warn!("gateway: @info reply: {e}");
         }
@@ -451,6 +560,31 @@ impl Gateway {
             )),
         }
     }
+}
+
+/// The run's wall-clock offset, `CLOCK_REALTIME - CLOCK_MONOTONIC` (ns), and its
+/// uncertainty (ns): the wall clock (`SystemTime::now`) read between two readings of
+/// `CLOCK_MONOTONIC` ([`bus::monotonic_ns`]), five times, the tightest pair kept (as
+/// `cellctl record` measures its offset). The gateway measures it once at start, so that its
+/// ROS stamps (`wall = monotonic + offset`) do not jump when NTP steps the clock.
+#[must_use]
+pub fn wall_clock_offset() -> (i64, u64) {
+    let mut best = (0i64, u64::MAX);
+    for _ in 0..5 {
+        let before = bus::monotonic_ns();
+        let wall = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0i128, |d| i128::try_from(d.as_nanos()).unwrap_or(i128::MAX));
+        let after = bus::monotonic_ns();
+        let half = after.saturating_sub(before) / 2;
+        if half < best.1 {
+            let mid = i128::from(before) + i128::from(half);
+            let offset =
+                i64::try_from(wall - mid).unwrap_or(if wall > mid { i64::MAX } else { i64::MIN });
+            best = (offset, half);
+        }
+    }
+    best
 }
 
 fn accepted<T>(d: Decision<T>) -> Result<(T, String), String> {

@@ -56,7 +56,10 @@ pub fn run_gateway(plan: &Plan, stop: &AtomicBool) -> Result<(), ProcessError> {
                 .fold((0, 0, 0), |a, c| (a.0 + c.1, a.1 + c.2, a.2 + c.3));
             tracing::info!(
                 "gateway: {read} messages read from the bus, {sent} put on Zenoh, {failed} puts \
-                 failed since the start"
+                 failed since the start{}",
+                gateway
+                    .ros_summary()
+                    .map_or(String::new(), |r| format!("; {r}"))
             );
         }
     }
