@@ -14,9 +14,10 @@ pub trait TopicVisitor {
 /// Visits every message type of the cell, in [`bus::TOPICS`] order.
 pub fn visit_all(v: &mut impl TopicVisitor) {
     use bus::{
-        AdmittanceEnergy, AdmittanceGains, CellStatus, CompliantReference, FtSample, Goal,
-        Heartbeat, JointCommand, JointMeasurement, OperatorCommand, RobotState, ServoStatus,
-        SimFault, SimPush, SupervisorCommand, WrenchState,
+        AdmittanceEnergy, AdmittanceGains, AdmittanceGainsInForce, CellStatus, CompliantReference,
+        FtSample, Goal, Heartbeat, InnerLoopConditioning, JointCommand, JointMeasurement,
+        OperatorCommand, RobotState, ServoStatus, SimFault, SimPush, SupervisorCommand,
+        WrenchState,
     };
     v.visit::<JointCommand>();
     v.visit::<JointMeasurement>();
@@ -34,6 +35,8 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit::<AdmittanceGains>();
     v.visit::<SimFault>();
     v.visit::<ServoStatus>();
+    v.visit::<AdmittanceGainsInForce>();
+    v.visit::<InnerLoopConditioning>();
 }
 
 /// The names of the exported topics, in [`bus::TOPICS`] order.
