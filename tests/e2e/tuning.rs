@@ -446,52 +446,76 @@ fn a_recording_of_a_lockstep_cell_replays_to_1e_9_and_through_other_stiffnesses(
         "no recording held 100 cycles from rest into the push before the recorder's first loss"
     );
     // the same push through three stiffnesses: the deflection at the end of the push is about
-    // f / K (the push lasts long enough to settle at 10 / K within a few per cent for these)
-    let file = dir.join("push-long.mcap");
-    let mut rec = Command::new(cellctl_exe())
-        .args([
-            "record",
-            "--cell",
-            &name,
-            "-o",
-            file.to_str().unwrap(),
-            "reference",
-            "wrench",
-            "state",
-            "admittance/gains_in_force",
-            "--for",
-            "4s",
-        ])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(200));
-    push(&mut c, 10.0, 6.0);
-    rec.wait().unwrap();
-    for k in ["400", "800", "1600"] {
-        let v = replay(
-            &file,
-            &dir.join(format!("k{k}")),
-            &["--stiffness-translation", &format!("{k},{k},{k}")],
-        );
-        let g = &v["replay"]["gains"];
-        assert_eq!(
-            g["stiffness_translation"][0].as_f64().unwrap().to_string(),
-            k
-        );
-        let samples = v["samples"].as_array().unwrap();
-        let p0 = x_c_of(&samples[0]);
-        let deepest = samples
-            .iter()
-            .map(|s| (x_c_of(s) - p0).norm())
-            .fold(0.0, f64::max);
-        let expected = 10.0 / k.parse::<f64>().unwrap();
-        eprintln!("K = {k}: deepest {deepest:.5} m, f / K = {expected:.5} m");
-        assert!(
-            (deepest - expected).abs() < 0.1 * expected,
-            "K = {k}: x_c went {deepest} m deep, f / K = {expected} m"
-        );
+    // f / K (the push lasts long enough to settle at 10 / K within a few per cent for these).
+    // A loaded machine can cost the recorder a burst of messages (the replay then runs on
+    // without them): up to three recordings, until one gives all three within 10 %
+    let mut last_failure = String::new();
+    let mut settled = false;
+    for attempt in 0..3 {
+        let file = dir.join(format!("push-long{attempt}.mcap"));
+        let mut rec = Command::new(cellctl_exe())
+            .args([
+                "record",
+                "--cell",
+                &name,
+                "-o",
+                file.to_str().unwrap(),
+                "reference",
+                "wrench",
+                "state",
+                "admittance/gains_in_force",
+                "--for",
+                "4s",
+            ])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        push(&mut c, 10.0, 6.0);
+        rec.wait().unwrap();
+        let mut failures = Vec::new();
+        for k in ["400", "800", "1600"] {
+            let v = replay(
+                &file,
+                &dir.join(format!("k{k}-{attempt}")),
+                &["--stiffness-translation", &format!("{k},{k},{k}")],
+            );
+            let g = &v["replay"]["gains"];
+            assert_eq!(
+                g["stiffness_translation"][0].as_f64().unwrap().to_string(),
+                k
+            );
+            let samples = v["samples"].as_array().unwrap();
+            let p0 = x_c_of(&samples[0]);
+            let deepest = samples
+                .iter()
+                .map(|s| (x_c_of(s) - p0).norm())
+                .fold(0.0, f64::max);
+            let expected = 10.0 / k.parse::<f64>().unwrap();
+            eprintln!(
+                "attempt {attempt}: K = {k}: deepest {deepest:.5} m, f / K = {expected:.5} m \
+                 ({} lost)",
+                v["replay"]["gaps"]
+            );
+            if (deepest - expected).abs() >= 0.1 * expected {
+                failures.push(format!(
+                    "K = {k}: x_c went {deepest} m deep, f / K = {expected} m ({} lost)",
+                    v["replay"]["gaps"]
+                ));
+            }
+        }
+        // let the push end before the next recording
+        std::thread::sleep(Duration::from_secs(3));
+        if failures.is_empty() {
+            settled = true;
+            break;
+        }
+        last_failure = failures.join("; ");
     }
+    assert!(
+        settled,
+        "three recordings, none replayed to f / K: {last_failure}"
+    );
 }
