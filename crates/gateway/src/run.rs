@@ -477,8 +477,17 @@ impl Gateway {
     }
 
     fn answer_info(&self, q: &Query) {
-        let text = crate::info::describe(&self.plan, &self.host, &self.alive(), self.ros.is_some())
-            .to_string();
+        let mut info =
+            crate::info::describe(&self.plan, &self.host, &self.alive(), self.ros.is_some());
+        // this host's offset from CLOCK_MONOTONIC (the messages' stamps) to UTC, measured now:
+        // a remote recorder turns the stamps into UTC with it (`cellctl --remote record`)
+        let (offset_ns, uncertainty_ns) = wall_clock_offset();
+        info["clock"] = serde_json::json!({
+            "monotonic_to_utc_offset_ns": offset_ns,
+            "uncertainty_ns": uncertainty_ns,
+            "source": "CLOCK_REALTIME - CLOCK_MONOTONIC, read back to back when asked (best of 5)",
+        });
+        let text = info.to_string();
         if let Err(e) = q.reply(q.key_expr().clone(), text).wait() {
             tracing::warn!("gateway: @info reply: {e}");
         }

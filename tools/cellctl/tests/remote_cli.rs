@@ -172,10 +172,16 @@ fn info_json(cell: &str) -> String {
             {"name": "status", "layout_hash": bus::format_hash(bus::CellStatus::LAYOUT_HASH),
              "rate_hz": null}
         ],
-        "commands": ["operator"]
+        "commands": ["operator"],
+        // the fake cell host's clock: booted at another time than this one
+        "clock": {"monotonic_to_utc_offset_ns": FAKE_UTC_OFFSET_NS, "uncertainty_ns": 7}
     })
     .to_string()
 }
+
+/// The fake gateway's `CLOCK_MONOTONIC`-to-UTC offset (2023-11-14 22:13:20 UTC at its boot):
+/// a remote recording must use it, not this host's.
+const FAKE_UTC_OFFSET_NS: u64 = 1_700_000_000_000_000_000;
 
 fn gateway(o: Options) -> Gateway {
     let mut c = zenoh::Config::default();
@@ -535,17 +541,10 @@ fn record_writes_an_mcap_with_the_published_states() {
             "one offset for the run"
         );
     }
-    let utc_now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos() as i128;
-    let expected = utc_now - i128::from(bus::monotonic_ns());
-    let offset = run_offset.unwrap();
-    assert!(
-        (offset - expected).abs() < 1_000_000_000,
-        "offset {offset} ns, UTC - monotonic now {expected} ns"
-    );
-    // one host, one CLOCK_MONOTONIC: received (log time) after published (the header's time);
+    // the cell host's offset, as its gateway gives it, not this host's
+    assert_eq!(run_offset, Some(i128::from(FAKE_UTC_OFFSET_NS)));
+    // one host, one CLOCK_MONOTONIC (the fake gateway's offset on both times): received (log
+    // time) after published (the header's time);
     // the difference is the fake gateway -> Zenoh TCP loopback -> cellctl latency
     let mut latency_us: Vec<f64> = msgs
         .iter()

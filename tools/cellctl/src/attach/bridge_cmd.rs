@@ -14,7 +14,7 @@
 //!   a client when it subscribes.
 //!
 //! Timestamps (`log time`, the transforms' and the logs' own) are UTC ns: the messages' header
-//! timestamps (`CLOCK_MONOTONIC`) plus one offset per run ([`UtcOffset`], in the server info's
+//! timestamps (`CLOCK_MONOTONIC`) plus one offset per run ([`UtcOffset`](super::record_cmd::UtcOffset), in the server info's
 //! metadata), as in `cellctl record`; the JSON payloads keep their monotonic stamps.
 //!
 //! `--rate` paces each channel in the messages' own time ([`Pacer`]): the next send is due one
@@ -35,7 +35,6 @@ use foxglove::{Channel, Context, PartialMetadata, RawChannel, Schema};
 use serde_json::{Value, json};
 
 use super::decode::Decode;
-use super::record_cmd::UtcOffset;
 use super::{AnyMessage, CellArg, POLL, input, source};
 use crate::CliError;
 
@@ -520,8 +519,9 @@ pub fn run(args: &BridgeArgs) -> Result<(), CliError> {
 
     let ctx = Context::new();
     let channels = Channels::new(&ctx)?;
-    // one offset for the whole run, taken before the first message is sent
-    let utc = UtcOffset::measure();
+    // one offset for the whole run, taken before the first message is sent (the cell host's,
+    // from its gateway, when the cell is remote)
+    let utc = cell.utc_offset();
     let last_log: LastLog = Arc::new(Mutex::new(None));
     let server = foxglove::WebSocketServer::new()
         .name(format!("dqcell cell {name}"))

@@ -184,6 +184,26 @@ impl Source {
         }
     }
 
+    /// The offset from the cell's `CLOCK_MONOTONIC` stamps to UTC for this run: measured
+    /// here for a local cell; for a remote one the cell host's, as its gateway measured it
+    /// (`@info`'s `clock`), since the stamps are that host's. A gateway that does not give it
+    /// (an older one): this host's, said on standard error (the times are then off by the
+    /// difference of the two hosts' boot times).
+    #[must_use]
+    pub fn utc_offset(&self) -> record_cmd::UtcOffset {
+        match self {
+            Source::Local { .. } => record_cmd::UtcOffset::measure(),
+            Source::Remote(r) => r.utc_offset().unwrap_or_else(|| {
+                eprintln!(
+                    "cellctl: the gateway of cell \"{}\" does not give its clock offset: \
+                     UTC times from this host's, off by the difference of the hosts' boot times",
+                    r.name()
+                );
+                record_cmd::UtcOffset::measure()
+            }),
+        }
+    }
+
     /// A subscriber of topic `T`.
     ///
     /// # Errors

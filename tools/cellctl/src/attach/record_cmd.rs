@@ -107,12 +107,21 @@ pub struct UtcOffset {
     /// Half the interval between the two monotonic readings around the wall-clock one, ns:
     /// how far the offset can be from the true one.
     pub uncertainty_ns: u64,
+    /// True when the cell's gateway measured it on the cell's host (`cellctl --remote`: the
+    /// stamps are that host's `CLOCK_MONOTONIC`, so its offset is the one that turns them into
+    /// UTC), false when measured here.
+    pub from_gateway: bool,
 }
 
 impl UtcOffset {
     /// How the offset was taken, for the metadata (`clock_source`).
     pub const SOURCE: &'static str = "CLOCK_REALTIME - CLOCK_MONOTONIC, read back to back once \
                                       at start (best of 5 readings)";
+
+    /// How a remote cell's offset was taken (`clock_source` of a remote recording).
+    pub const GATEWAY_SOURCE: &'static str = "the cell host's CLOCK_REALTIME - CLOCK_MONOTONIC, \
+                                              read back to back by its gateway (best of 5 \
+                                              readings) and given in its @info at start";
 
     /// Measures it: `CLOCK_REALTIME` (`SystemTime::now`) between two readings of
     /// `CLOCK_MONOTONIC` (`bus::monotonic_ns`), five times; the tightest pair is kept. A wall
@@ -122,6 +131,7 @@ impl UtcOffset {
         let mut best = UtcOffset {
             ns: 0,
             uncertainty_ns: u64::MAX,
+            from_gateway: false,
         };
         for _ in 0..5 {
             let before = bus::monotonic_ns();
@@ -134,6 +144,7 @@ impl UtcOffset {
                 best = UtcOffset {
                     ns: wall.saturating_sub(before.saturating_add(half)),
                     uncertainty_ns: half,
+                    from_gateway: false,
                 };
             }
         }
@@ -155,7 +166,15 @@ impl UtcOffset {
                 "monotonic_to_utc_offset_ns".to_string(),
                 self.ns.to_string(),
             ),
-            ("clock_source".to_string(), Self::SOURCE.to_string()),
+            (
+                "clock_source".to_string(),
+                if self.from_gateway {
+                    Self::GATEWAY_SOURCE
+                } else {
+                    Self::SOURCE
+                }
+                .to_string(),
+            ),
             (
                 "uncertainty_ns".to_string(),
                 self.uncertainty_ns.to_string(),
@@ -450,8 +469,9 @@ pub fn run(args: &RecordArgs) -> Result<(), CliError> {
     for t in &topics {
         subs.push(cell.subscribe_any(t)?);
     }
-    // one offset for the whole run, taken before the first message is written
-    let utc = UtcOffset::measure();
+    // one offset for the whole run, taken before the first message is written (the cell
+    // host's, from its gateway, when the cell is remote)
+    let utc = cell.utc_offset();
     let out = McapOut::create(&args.output, &name, &topics)?.in_utc(utc);
     let offset_ns = i128::from(utc.ns);
     let (tx, rx): (SyncSender<Item>, Receiver<Item>) = sync_channel(QUEUE);

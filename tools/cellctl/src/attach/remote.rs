@@ -385,6 +385,24 @@ impl RemoteCell {
             .as_ref()
     }
 
+    /// The cell host's offset from its `CLOCK_MONOTONIC` to UTC, from the gateway's
+    /// description (`clock.monotonic_to_utc_offset_ns`, `clock.uncertainty_ns`); `None` when it
+    /// gives none (or a negative one: a wall clock never set).
+    #[must_use]
+    pub fn utc_offset(&self) -> Option<super::record_cmd::UtcOffset> {
+        let clock = self.info()?.json.get("clock")?;
+        let ns = clock.get("monotonic_to_utc_offset_ns")?.as_u64()?;
+        let uncertainty_ns = clock
+            .get("uncertainty_ns")
+            .and_then(Value::as_u64)
+            .unwrap_or(0);
+        Some(super::record_cmd::UtcOffset {
+            ns,
+            uncertainty_ns,
+            from_gateway: true,
+        })
+    }
+
     /// True iff the gateway's description lists process `p` as alive; `None` when it lists
     /// none.
     #[must_use]
