@@ -17,6 +17,12 @@ runs beside (`--cyclictest`, as docs/performance.md reports it: the machine's ow
 
     tools/bench/recorder_toggle.py [--pairs 30] [--block 10] [--servo-cpu 1] [--json FILE]
 
+With `--client gateway` (issue 17) the client toggled is the Zenoh gateway instead of the
+recorder: each "on" block starts `dqcell gateway --config ...` (the same configuration with
+`[gateway] enabled = true`, listening on a free loopback port; `--gateway-rate full`: the state
+at the full rate) and one remote subscriber (`cellctl --remote tcp/127.0.0.1:PORT echo state`,
+to /dev/null), and stops both at its end; the condition is labelled "gateway".
+
 Release builds are made first (`cargo build --release`), in CARGO_TARGET_DIR or target/. Needs
 numpy, and taskset (util-linux) with --servo-cpu.
 """
@@ -28,6 +34,7 @@ import random
 import re
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
@@ -36,11 +43,24 @@ from pathlib import Path
 
 import numpy as np
 
+from gateway_cpu_latency import absolute_config, free_port, gateway_config
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def monotonic_ns():
     return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+def wait_port(port, timeout):
+    """Until something listens on 127.0.0.1:`port`, at most `timeout` s."""
+    until = time.monotonic() + timeout
+    while time.monotonic() < until:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.1).close()
+            return
+        except OSError:
+            time.sleep(0.02)
 
 
 def pinned_config(out, servo_cpu):
@@ -70,7 +90,13 @@ def main():
     ap.add_argument("--cyclictest", action="store_true",
                     help="run cyclictest (SCHED_FIFO 79, 1 kHz) beside, on the servo's CPU")
     ap.add_argument("--json", type=Path, default=None, help="also write the results here")
+    ap.add_argument("--client", choices=("recorder", "gateway"), default="recorder",
+                    help="what is toggled: cellctl record (default), or dqcell gateway with a "
+                         "remote subscriber")
+    ap.add_argument("--gateway-rate", choices=("default", "full"), default="default",
+                    help="with --client gateway: the state at 100 Hz (default) or in full")
     args = ap.parse_args()
+    on = "recorded" if args.client == "recorder" else "gateway"
     if args.pairs < 2 or args.block <= args.skip:
         sys.exit("--pairs must be >= 2 and --block longer than --skip")
 
@@ -84,7 +110,13 @@ def main():
     if args.servo_cpu is not None:
         config, client_cpus = pinned_config(out, args.servo_cpu)
         print(f"servo on CPU {args.servo_cpu}, admittance on CPU {client_cpus[0]}, "
-              f"recorder on CPU(s) {','.join(map(str, client_cpus))}")
+              f"{args.client} on CPU(s) {','.join(map(str, client_cpus))}")
+    gw_config, endpoint = out / "gateway.toml", None
+    if args.client == "gateway":
+        port = free_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        gw_config.write_text(gateway_config(absolute_config(Path(config).read_text()), port,
+                                            args.gateway_rate == "full"))
 
     def client(cmd, **kw):
         pre = ["taskset", "-c", ",".join(map(str, client_cpus))] if client_cpus else []
@@ -120,10 +152,29 @@ def main():
         total = 2 * args.pairs * args.block
         t_start = time.monotonic()
         for i in range(args.pairs):
-            order = ["recorded", "alone"] if rng.random() < 0.5 else ["alone", "recorded"]
+            order = [on, "alone"] if rng.random() < 0.5 else ["alone", on]
             for kind in order:
                 t0 = monotonic_ns()
-                if kind == "recorded":
+                if kind == "gateway":
+                    gw = client([str(dqcell), "gateway", "--config", str(gw_config),
+                                 "--cell", name],
+                                stdout=subprocess.DEVNULL, stderr=open(out / "gw.log", "a"))
+                    # the remote subscriber once the gateway listens (and has its token)
+                    wait_port(port, 10.0)
+                    time.sleep(0.2)
+                    sub = client([str(cellctl), "--remote", endpoint, "echo", "state",
+                                  "--cell", name],
+                                 stdout=subprocess.DEVNULL, stderr=open(out / "sub.log", "a"))
+                    time.sleep(args.block)
+                    for p in (sub, gw):
+                        p.send_signal(signal.SIGINT)
+                    for p in (sub, gw):
+                        try:
+                            p.wait(timeout=10)
+                        except subprocess.TimeoutExpired:
+                            p.kill()
+                            p.wait()
+                elif kind == "recorded":
                     rec = client([str(cellctl), "record", "--cell", name, "-o",
                                   str(out / "rec.mcap"), "--for", f"{args.block}s"],
                                  stdout=subprocess.DEVNULL, stderr=open(out / "rec.log", "a"))
@@ -161,7 +212,7 @@ def main():
         kinds.append(kind)
         hist[b] = np.bincount(np.minimum(late_us[sel], nbins - 1), minlength=nbins)
         maxima[b] = late_us[sel].max() if sel.any() else 0
-    is_rec = np.array([k == "recorded" for k in kinds])
+    is_rec = np.array([k == on for k in kinds])
 
     def pct(h, p):
         """Nearest-rank percentile (us) of a histogram."""
@@ -177,7 +228,10 @@ def main():
     ones = np.ones(len(blocks), dtype=np.int64)
     res = {"pairs": args.pairs, "block_s": args.block, "skip_s": args.skip,
            "servo_cpu": args.servo_cpu}
-    for label, mask in (("alone", ~is_rec), ("recorded", is_rec)):
+    if args.client != "recorder":
+        res["client"] = args.client
+        res["gateway_rate"] = args.gateway_rate
+    for label, mask in (("alone", ~is_rec), (on, is_rec)):
         h = hist[mask].sum(axis=0)
         res[label] = {"wakes": int(h.sum()), "p50_us": pct(h, 50), "p99_us": pct(h, 99),
                       "p999_us": pct(h, 99.9), "max_us": float(maxima[mask].max()),
@@ -211,13 +265,13 @@ def main():
         res["cyclictest"] = {"samples": n, "p99_us": p99,
                              "max_us": int(m.group(1)) if m else None}
 
-    for label in ("alone", "recorded"):
+    for label in ("alone", on):
         r = res[label]
         print(f"{label:9} {r['wakes']:8d} wakes  p50 {r['p50_us']:7.1f} us  p99 {r['p99_us']:7.1f} "
               f"us  p99.9 {r['p999_us']:8.1f} us  max {r['max_us']:9.1f} us  "
               f"overruns {r['overruns']}")
     lo, hi = res["p99_ratio_95"]
-    print(f"p99 recorded / alone: {ratio:.3f} (95 % interval {lo:.3f} to {hi:.3f}); the p99 of "
+    print(f"p99 {on} / alone: {ratio:.3f} (95 % interval {lo:.3f} to {hi:.3f}); the p99 of "
           f"single {args.block - args.skip:.0f} s blocks alone spans "
           f"{res['alone_block_p99_us_range'][0]:.1f} to {res['alone_block_p99_us_range'][1]:.1f} us")
     if "cyclictest" in res:
