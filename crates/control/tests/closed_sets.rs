@@ -968,3 +968,40 @@ fn a_gain_set_that_makes_the_stored_energy_overflow_is_refused_and_changes_nothi
     assert!(before.1.is_finite());
     assert_eq!((set.state(), set.energy()), before);
 }
+
+/// `AdmittanceLaw::diagonals`: each law's own fields, rotation first, the stiffness as
+/// `[K_phi; K_p]` for ACLog and ACIm and the twist stiffness for ACLogOnly.
+#[test]
+fn a_laws_diagonals_are_its_own_gains_rotation_first() {
+    let inertia = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+    let damping = [7.0, 8.0, 9.0, 10.0, 11.0, 12.0];
+    for acim in [false, true] {
+        let (stiffness_rotation, stiffness_translation) = ([13.0, 14.0, 15.0], [16.0, 17.0, 18.0]);
+        let law = if acim {
+            AdmittanceLaw::Acim {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            }
+        } else {
+            AdmittanceLaw::Aclog {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            }
+        };
+        assert_eq!(
+            law.diagonals(),
+            (inertia, damping, [13.0, 14.0, 15.0, 16.0, 17.0, 18.0])
+        );
+    }
+    let stiffness = [19.0, 20.0, 21.0, 22.0, 23.0, 24.0];
+    let law = AdmittanceLaw::AclogOnly {
+        inertia,
+        damping,
+        stiffness,
+    };
+    assert_eq!(law.diagonals(), (inertia, damping, stiffness));
+}

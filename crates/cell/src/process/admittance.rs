@@ -680,36 +680,13 @@ impl GainAnswers {
 
 /// A law's gains as the messages carry them: `(law, inertia, damping, stiffness)`.
 fn message_gains(law: &AdmittanceLaw) -> (u32, [f64; 6], [f64; 6], [f64; 6]) {
-    let both = |r: &[f64; 3], t: &[f64; 3]| [r[0], r[1], r[2], t[0], t[1], t[2]];
-    match law {
-        AdmittanceLaw::Aclog {
-            inertia,
-            damping,
-            stiffness_rotation,
-            stiffness_translation,
-        } => (
-            AdmittanceGains::ACLOG,
-            *inertia,
-            *damping,
-            both(stiffness_rotation, stiffness_translation),
-        ),
-        AdmittanceLaw::AclogOnly {
-            inertia,
-            damping,
-            stiffness,
-        } => (AdmittanceGains::ACLOG_ONLY, *inertia, *damping, *stiffness),
-        AdmittanceLaw::Acim {
-            inertia,
-            damping,
-            stiffness_rotation,
-            stiffness_translation,
-        } => (
-            AdmittanceGains::ACIM,
-            *inertia,
-            *damping,
-            both(stiffness_rotation, stiffness_translation),
-        ),
-    }
+    let (inertia, damping, stiffness) = law.diagonals();
+    let kind = match law.kind() {
+        control::admittance::AdmittanceKind::AcLog => AdmittanceGains::ACLOG,
+        control::admittance::AdmittanceKind::AcLogOnly => AdmittanceGains::ACLOG_ONLY,
+        control::admittance::AdmittanceKind::AcIm => AdmittanceGains::ACIM,
+    };
+    (kind, inertia, damping, stiffness)
 }
 
 /// A gain set off the bus, checked and applied: the running law's kind, positive definite,

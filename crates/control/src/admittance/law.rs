@@ -56,6 +56,37 @@ impl AdmittanceLaw {
         }
     }
 
+    /// The gains as three diagonals of six, rotation first: `(M_d, B_d, K)`, with `K =
+    /// [K_phi; K_p]` for ACLog and ACIm and the twist stiffness for ACLogOnly (the layout the
+    /// bus's gain messages carry).
+    #[must_use]
+    pub fn diagonals(&self) -> ([f64; 6], [f64; 6], [f64; 6]) {
+        let both = |r: &[f64; 3], t: &[f64; 3]| [r[0], r[1], r[2], t[0], t[1], t[2]];
+        match self {
+            AdmittanceLaw::Aclog {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            }
+            | AdmittanceLaw::Acim {
+                inertia,
+                damping,
+                stiffness_rotation,
+                stiffness_translation,
+            } => (
+                *inertia,
+                *damping,
+                both(stiffness_rotation, stiffness_translation),
+            ),
+            AdmittanceLaw::AclogOnly {
+                inertia,
+                damping,
+                stiffness,
+            } => (*inertia, *damping, *stiffness),
+        }
+    }
+
     /// E11's parameters (5.5.3): `M_d = 1.5 I`, `B_d = 200 I`, `K_p = K_phi = 20 I`.
     #[must_use]
     pub fn default_aclog() -> AdmittanceLaw {

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use bus::{AdmittanceGains, AdmittanceGainsInForce};
 use clap::Args;
-use control::admittance::AdmittanceLaw;
+use control::admittance::{AdmittanceKind, AdmittanceLaw};
 use serde::Serialize;
 
 use super::{CellArg, POLL, attach, emit, input, parse_duration, parse_numbers, port_error};
@@ -173,35 +173,11 @@ impl GainChanges {
 /// A law's gains as the bus carries them (the other fields zero).
 #[must_use]
 pub fn in_force_of(law: &AdmittanceLaw) -> AdmittanceGainsInForce {
-    let both = |r: &[f64; 3], t: &[f64; 3]| [r[0], r[1], r[2], t[0], t[1], t[2]];
-    let (kind, inertia, damping, stiffness) = match law {
-        AdmittanceLaw::Aclog {
-            inertia,
-            damping,
-            stiffness_rotation,
-            stiffness_translation,
-        } => (
-            AdmittanceGains::ACLOG,
-            *inertia,
-            *damping,
-            both(stiffness_rotation, stiffness_translation),
-        ),
-        AdmittanceLaw::AclogOnly {
-            inertia,
-            damping,
-            stiffness,
-        } => (AdmittanceGains::ACLOG_ONLY, *inertia, *damping, *stiffness),
-        AdmittanceLaw::Acim {
-            inertia,
-            damping,
-            stiffness_rotation,
-            stiffness_translation,
-        } => (
-            AdmittanceGains::ACIM,
-            *inertia,
-            *damping,
-            both(stiffness_rotation, stiffness_translation),
-        ),
+    let (inertia, damping, stiffness) = law.diagonals();
+    let kind = match law.kind() {
+        AdmittanceKind::AcLog => AdmittanceGains::ACLOG,
+        AdmittanceKind::AcLogOnly => AdmittanceGains::ACLOG_ONLY,
+        AdmittanceKind::AcIm => AdmittanceGains::ACIM,
     };
     AdmittanceGainsInForce {
         law: kind,
